@@ -1,0 +1,43 @@
+"""Frame acquisition: sensor noise, and the latency between exposure and delivery to vision.
+
+A frame exposed at step n reaches vision at step n + latency_steps (exposure, readout and
+transfer lumped together; seed 004 "typical dynamic visual loop"). Noise is Gaussian on every
+pixel (grey levels), drawn from the simulation's seeded generator.
+"""
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Frame:
+    """One acquired image and the ground truth at its exposure (truth is for metrics only)."""
+
+    index: int
+    step: int              # physics step of the exposure
+    image: np.ndarray      # (h, w, 3) uint8 RGB
+    truth: dict
+
+
+class Acquisition:
+    """Noise, then a delivery queue ordered by exposure time."""
+
+    def __init__(self, latency_steps: int, noise_std: float, rng: np.random.Generator):
+        self.latency_steps = latency_steps
+        self.noise_std = noise_std
+        self.rng = rng
+        self._queue: deque[Frame] = deque()
+        self._count = 0
+
+    def expose(self, step: int, image: np.ndarray, truth: dict) -> None:
+        if self.noise_std > 0:
+            noise = self.rng.standard_normal(image.shape[:2], dtype=np.float32) * self.noise_std
+            image = np.clip(image + noise[..., None], 0, 255).astype(np.uint8)
+        self._queue.append(Frame(self._count, step, image, truth))
+        self._count += 1
+
+    def delivered(self, step: int):
+        """Frames whose latency has elapsed by this step, oldest first."""
+        while self._queue and self._queue[0].step + self.latency_steps <= step:
+            yield self._queue.popleft()

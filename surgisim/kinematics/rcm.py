@@ -1,0 +1,80 @@
+"""Fulcrum-constrained (remote centre of motion) laparoscope holder, modelled with Pinocchio.
+
+The chain (robots/laparoscope_holder.urdf) is trocar_pitch -> trocar_yaw -> insertion -> roll,
+every axis through the trocar point, so the shaft cannot leave the fulcrum. Its feasible twist,
+expressed in the shaft-aligned tip frame, is W = (w_x, w_y, w_z, v_z) with the lateral tip
+velocity fixed by the constraint, v_x = d w_y and v_y = -d w_x for the insertion depth d
+(Krupa 2003; seed 003 "Kinematics in laparoscopic surgery": W_op = J_op(q, d) q_dot and
+q_dot* = J_op^-1 W_op*).
+
+Frames: w world, t trocar (the URDF root, placed in the world by wMt), c camera, tip scope tip.
+Twists are [v; w] in the local frame (Pinocchio's LOCAL), metres, radians, seconds.
+"""
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from surgisim.linalg import damped_pinv
+
+JOINTS = ("trocar_pitch", "trocar_yaw", "insertion", "roll")
+TIP_FRAME = "scope_tip"
+SHAFT_LINK = "shaft"
+#: Rows of a LOCAL [v; w] Jacobian that make up the feasible twist (w_x, w_y, w_z, v_z).
+FEASIBLE_ROWS = [3, 4, 5, 2]
+
+
+class FulcrumHolder:
+    """Kinematics of the 4-DOF holder: camera pose, Jacobians, the feasible-twist map."""
+
+    def __init__(self, urdf: Path, camera_frame: str, wMt: np.ndarray):
+        self.model = pin.buildModelFromUrdf(str(urdf))
+        self.data = self.model.createData()
+        names = tuple(self.model.names[1:])
+        if names != JOINTS:
+            raise ValueError(f"{urdf}: expected joints {JOINTS}, found {names}")
+        if not self.model.existFrame(camera_frame):
+            frames = [f.name for f in self.model.frames if f.name.startswith("camera")]
+            raise ValueError(f"{urdf}: no frame {camera_frame!r} (camera frames: {', '.join(frames)})")
+        self.camera_id = self.model.getFrameId(camera_frame)
+        self.tip_id = self.model.getFrameId(TIP_FRAME)
+        self.wMt = np.asarray(wMt, dtype=float)
+        self.lower = self.model.lowerPositionLimit.copy()
+        self.upper = self.model.upperPositionLimit.copy()
+        self.velocity_limit = self.model.velocityLimit.copy()
+
+    def _update(self, q: np.ndarray) -> None:
+        pin.computeJointJacobians(self.model, self.data, q)
+        pin.updateFramePlacements(self.model, self.data)
+
+    def camera_pose(self, q: np.ndarray) -> np.ndarray:
+        """wMc: 4x4 pose of the camera frame in the world."""
+        pin.framesForwardKinematics(self.model, self.data, q)
+        return self.wMt @ self.data.oMf[self.camera_id].homogeneous
+
+    def camera_jacobian(self, q: np.ndarray) -> np.ndarray:
+        """6x4 Jacobian: camera twist [v; w] in the camera frame per joint rate."""
+        self._update(q)
+        return pin.getFrameJacobian(self.model, self.data, self.camera_id, pin.LOCAL)
+
+    def op_jacobian(self, q: np.ndarray) -> np.ndarray:
+        """J_op (4x4): feasible twist W = (w_x, w_y, w_z, v_z) of the tip frame per joint rate."""
+        self._update(q)
+        return pin.getFrameJacobian(self.model, self.data, self.tip_id, pin.LOCAL)[FEASIBLE_ROWS]
+
+    def twist_basis(self, q: np.ndarray) -> np.ndarray:
+        """H (6x4): camera twist [v; w] (camera frame) produced by a feasible twist W, v_c = H W."""
+        self._update(q)
+        Jc = pin.getFrameJacobian(self.model, self.data, self.camera_id, pin.LOCAL)
+        Jop = pin.getFrameJacobian(self.model, self.data, self.tip_id, pin.LOCAL)[FEASIBLE_ROWS]
+        return Jc @ np.linalg.inv(Jop)
+
+    def joint_rates(self, q: np.ndarray, W: np.ndarray) -> np.ndarray:
+        """q_dot = J_op^-1 W, damped near singularities (yaw at +-90 degrees)."""
+        return damped_pinv(self.op_jacobian(q)) @ W
+
+
+def fulcrum_error(wP_trocar: np.ndarray, wP_shaft: np.ndarray, w_axis: np.ndarray) -> float:
+    """Distance (m) from the trocar point to the shaft axis (a point on it and its direction)."""
+    axis = w_axis / np.linalg.norm(w_axis)
+    return float(np.linalg.norm(np.cross(wP_trocar - wP_shaft, axis)))

@@ -1,0 +1,30 @@
+"""Run metrics from the recorded history; all from ground truth, none fed back to control.
+
+Image errors are in pixels (true spot projected by the true camera, minus the desired pixel).
+"""
+import numpy as np
+
+SETTLE_PX = 1.0
+
+
+def settling_time(t: np.ndarray, err: np.ndarray, band: float = SETTLE_PX) -> float | None:
+    """First time after which the error stays below band until the end; None if it never does."""
+    outside = np.flatnonzero(~(err < band))
+    if len(outside) == 0:
+        return float(t[0])
+    if outside[-1] == len(err) - 1:
+        return None
+    return float(t[outside[-1] + 1])
+
+
+def max_overshoot_ratio(e: np.ndarray) -> float:
+    """Largest excursion past the goal along the initial error direction, over the initial error.
+
+    e: (n, 2) error vectors (true - desired), first row the initial error.
+    """
+    e0 = e[0]
+    n0 = np.linalg.norm(e0)
+    if n0 == 0:
+        return 0.0
+    along = e @ (e0 / n0)
+    return float(max(0.0, -along.min()) / n0)

@@ -1,0 +1,149 @@
+"""The PyBullet world of one simulation: its own BulletClient, bodies, rendering and ray casts.
+
+Each Scene owns a DIRECT-mode BulletClient, so several simulations live side by side in one
+process. Bodies are posed kinematically (the robot's joints are reset from the simulated joint
+state every physics step); nothing here integrates dynamics. World frame w: metres, z up.
+"""
+import contextlib
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+
+@contextlib.contextmanager
+def _quiet():
+    """Silence the C-level chatter PyBullet prints on import and while loading files."""
+    try:
+        saved = os.dup(1), os.dup(2)
+    except OSError:  # no usable file descriptors (e.g. captured streams): print as is
+        yield
+        return
+    with open(os.devnull, "w") as devnull:
+        os.dup2(devnull.fileno(), 1)
+        os.dup2(devnull.fileno(), 2)
+        try:
+            yield
+        finally:
+            os.dup2(saved[0], 1)
+            os.dup2(saved[1], 2)
+            os.close(saved[0])
+            os.close(saved[1])
+
+
+with _quiet():
+    import pybullet as pb
+    from pybullet_utils.bullet_client import BulletClient
+
+
+@dataclass(frozen=True)
+class Lighting:
+    """Scope-mounted light for the tiny renderer: coefficients of Phong shading, in [0, 1]."""
+
+    ambient: float = 0.55
+    diffuse: float = 0.45
+    specular: float = 0.0
+
+
+def _quaternion(R: np.ndarray) -> list:
+    """PyBullet quaternion (x, y, z, w) of a rotation matrix."""
+    m = R
+    w = np.sqrt(max(0.0, 1.0 + m[0, 0] + m[1, 1] + m[2, 2])) / 2.0
+    x = np.sqrt(max(0.0, 1.0 + m[0, 0] - m[1, 1] - m[2, 2])) / 2.0
+    y = np.sqrt(max(0.0, 1.0 - m[0, 0] + m[1, 1] - m[2, 2])) / 2.0
+    z = np.sqrt(max(0.0, 1.0 - m[0, 0] - m[1, 1] + m[2, 2])) / 2.0
+    x = np.copysign(x, m[2, 1] - m[1, 2])
+    y = np.copysign(y, m[0, 2] - m[2, 0])
+    z = np.copysign(z, m[1, 0] - m[0, 1])
+    return [x, y, z, w]
+
+
+class Scene:
+    """One PyBullet world: load bodies, pose them, ray-cast, render."""
+
+    def __init__(self):
+        with _quiet():
+            self.client = BulletClient(connection_mode=pb.DIRECT)
+
+    def close(self) -> None:
+        self.client.disconnect()
+
+    # --- bodies -----------------------------------------------------------------------------
+    def load_robot(self, urdf: Path, wMt: np.ndarray) -> tuple[int, dict]:
+        """Load a fixed-base URDF with its root at wMt; returns (body id, {link name: index})."""
+        with _quiet():
+            body = self.client.loadURDF(str(urdf), basePosition=wMt[:3, 3].tolist(),
+                                        baseOrientation=_quaternion(wMt[:3, :3]), useFixedBase=True)
+        links = {self.client.getJointInfo(body, j)[12].decode(): j for j in range(self.client.getNumJoints(body))}
+        return body, links
+
+    def load_textured_mesh(self, obj: Path, texture: Path, wMo: np.ndarray, collide: bool) -> int:
+        """A static textured mesh (an organ, a cavity wall); collide=True makes it ray-castable."""
+        c = self.client
+        with _quiet():
+            visual = c.createVisualShape(pb.GEOM_MESH, fileName=str(obj))
+            collision = (c.createCollisionShape(pb.GEOM_MESH, fileName=str(obj), flags=pb.GEOM_FORCE_CONCAVE_TRIMESH)
+                         if collide else -1)
+            body = c.createMultiBody(0.0, collision, visual, wMo[:3, 3].tolist(), _quaternion(wMo[:3, :3]))
+            c.changeVisualShape(body, -1, textureUniqueId=c.loadTexture(str(texture)), rgbaColor=[1, 1, 1, 1])
+        return body
+
+    def add_marker(self, shape: str, size: tuple, rgba: tuple) -> int:
+        """A visual-only body (no collision: ray casts pass through it). shape: 'disc' or 'box'.
+
+        disc: size = (radius,), a flat 48-gon in the body's xy plane, seen from +z only (the
+        renderer culls back faces); box: size = (length, width,
+        thickness), metres. (PyBullet's own cylinder renders about 0.3 mm off its pose.)
+        """
+        c = self.client
+        if shape == "disc":
+            a = np.linspace(0.0, 2 * np.pi, 48, endpoint=False)
+            rim = np.column_stack([size[0] * np.cos(a), size[0] * np.sin(a), np.zeros_like(a)])
+            vertices = np.vstack([[0.0, 0.0, 0.0], rim]).tolist()
+            indices = [i for k in range(48) for i in (0, 1 + k, 1 + (k + 1) % 48)]
+            visual = c.createVisualShape(pb.GEOM_MESH, vertices=vertices, indices=indices,
+                                         normals=[[0.0, 0.0, 1.0]] * len(vertices), rgbaColor=rgba)
+        else:
+            visual = c.createVisualShape(pb.GEOM_BOX, halfExtents=[s / 2 for s in size], rgbaColor=rgba)
+        return c.createMultiBody(0.0, -1, visual, [0, 0, -10])
+
+    def set_pose(self, body: int, wMb: np.ndarray) -> None:
+        self.client.resetBasePositionAndOrientation(body, wMb[:3, 3].tolist(), _quaternion(wMb[:3, :3]))
+
+    def set_joints(self, body: int, q: np.ndarray) -> None:
+        for j, qj in enumerate(q):
+            self.client.resetJointState(body, j, float(qj))
+
+    def link_frame(self, body: int, link: int) -> tuple[np.ndarray, np.ndarray]:
+        """World position and rotation matrix of a link's inertial frame.
+
+        Our URDFs put every link's inertial origin at the link frame, so this is the link frame.
+        (PyBullet's own "URDF link frame" output is computed in single precision: ~4e-9 m off.)
+        """
+        state = self.client.getLinkState(body, link, computeForwardKinematics=True)
+        R = np.array(self.client.getMatrixFromQuaternion(state[1])).reshape(3, 3)
+        return np.array(state[0]), R
+
+    # --- sensing ----------------------------------------------------------------------------
+    def ray_cast(self, a: np.ndarray, b: np.ndarray):
+        """First hit on the segment a -> b: (point, normal) in the world, or None."""
+        hit = self.client.rayTest(a.tolist(), b.tolist())[0]
+        if hit[0] < 0:
+            return None
+        return np.array(hit[3]), np.array(hit[4])
+
+    def ray_cast_batch(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """Hit points (n, 3) of segments a[i] -> b[i]; nan rows where nothing is hit."""
+        hits = self.client.rayTestBatch(a.tolist(), b.tolist())
+        return np.array([h[3] if h[0] >= 0 else (np.nan,) * 3 for h in hits])
+
+    def render(self, view: list, projection: list, width: int, height: int,
+               light_direction: np.ndarray, lighting: Lighting) -> np.ndarray:
+        """RGB image (height, width, 3) uint8 with the tiny (CPU) renderer."""
+        img = self.client.getCameraImage(
+            width, height, viewMatrix=view, projectionMatrix=projection,
+            renderer=pb.ER_TINY_RENDERER, flags=pb.ER_NO_SEGMENTATION_MASK, shadow=0,
+            lightDirection=light_direction.tolist(), lightAmbientCoeff=lighting.ambient,
+            lightDiffuseCoeff=lighting.diffuse, lightSpecularCoeff=lighting.specular)
+        return np.asarray(img[2], dtype=np.uint8).reshape(height, width, 4)[:, :, :3]
