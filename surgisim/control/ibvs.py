@@ -2,7 +2,7 @@
 
 Seed 003 "Control of the position of the spot": s_dot = k (s* - s) = J_w w*, with the 2-DOF
 input w* = (w_x, w_y); the 4-DOF variant commands the whole feasible twist (w_x, w_y, w_z, v_z)
-with the minimum-norm solution. The image Jacobian is J = L H, with L the pixel point
+with the minimum-norm solution (v_z weighted by the depth estimate). The image Jacobian is J = L H, with L the pixel point
 interaction matrix (features/point.py) at the current, desired or mean feature and a depth
 *estimate* (a parameter, possibly wrong), and H the feasible-twist basis computed from the joint
 encoders (kinematics/rcm.py). The law sees only the measured pixel, the encoders and calibration.
@@ -52,5 +52,8 @@ class PointIBVS:
         if self.params.dof == 2:
             W[:2] = -self.params.gain * damped_pinv(J[:, :2]) @ e
         else:
-            W = -self.params.gain * damped_pinv(J) @ e
+            # Minimum norm in (w, v_z / Z_hat): the insertion rate counted in rad/s at the target's
+            # depth, so the solution does not favour the (numerically cheap) translation.
+            S = np.diag([1.0, 1.0, 1.0, self.params.depth_m])
+            W = -self.params.gain * S @ damped_pinv(J @ S) @ e
         return self.holder.joint_rates(q, W)

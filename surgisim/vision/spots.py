@@ -11,6 +11,10 @@ import cv2
 import numpy as np
 
 
+_CROSS = cv2.getStructuringElement(cv2.MORPH_CROSS, (3, 3))
+_SQUARE = np.ones((3, 3), np.uint8)
+
+
 @dataclass(frozen=True)
 class SpotDetectorParams:
     threshold: int = 200          # grey level (0-255) a spot pixel must exceed
@@ -43,18 +47,29 @@ class SpotDetection:
 
 
 def bright_blobs(grey: np.ndarray, threshold: int) -> list[Blob]:
-    """Every 8-connected region brighter than threshold, with intensity-weighted moments."""
+    """Every 8-connected region brighter than threshold, with a sub-pixel centroid.
+
+    The centroid weighs the region grown by one pixel with its brightness above the local
+    background (the median of a ring around it), so the partly lit edge pixels that the
+    threshold cut off still count, and a region's shape comes from its second moments.
+    """
     n, labels, stats, _ = cv2.connectedComponentsWithStats((grey > threshold).astype(np.uint8), connectivity=8)
+    H, W = grey.shape
     blobs = []
     for k in range(1, n):
         x, y, w, h, area = stats[k]
-        roi = labels[y:y + h, x:x + w] == k
-        weight = np.where(roi, grey[y:y + h, x:x + w].astype(np.float64) - threshold, 0.0)
-        vs, us = np.mgrid[y:y + h, x:x + w]
+        x0, y0, x1, y1 = max(x - 3, 0), max(y - 3, 0), min(x + w + 3, W), min(y + h + 3, H)
+        region = (labels[y0:y1, x0:x1] == k).astype(np.uint8)
+        grown = cv2.dilate(region, _CROSS).astype(bool)
+        ring = cv2.dilate(region, _SQUARE, iterations=3).astype(bool) & ~grown
+        patch = grey[y0:y1, x0:x1].astype(np.float64)
+        background = np.median(patch[ring]) if ring.any() else float(threshold)
+        weight = np.where(grown, np.clip(patch - background, 0.0, None), 0.0)
+        vs, us = np.mgrid[y0:y1, x0:x1]
         m = weight.sum()
         u, v = (weight * us).sum() / m, (weight * vs).sum() / m
-        # Shape from the unweighted second moments of the region.
-        du, dv = us[roi] - us[roi].mean(), vs[roi] - vs[roi].mean()
+        inside = region.astype(bool)
+        du, dv = us[inside] - us[inside].mean(), vs[inside] - vs[inside].mean()
         cov = np.array([[du @ du, du @ dv], [du @ dv, dv @ dv]]) / area + np.eye(2) / 12.0
         lo, hi = np.linalg.eigvalsh(cov)
         blobs.append(Blob(float(u), float(v), int(area), float(np.sqrt(hi / lo))))

@@ -1,0 +1,55 @@
+"""Benchmark: the loop's cost per camera frame against rendering alone, same scene and poses.
+
+render_only_ms_per_frame renders the frames the loop exposed (same resolution, same camera
+poses, replayed from the run's joint history) and nothing else; loop_ms_per_frame is the whole
+loop (physics, rendering, noise, vision, control) without recording. overhead_ratio = loop /
+render-only: rendering is the floor, the goal is <= 1.25.
+"""
+import json
+import platform
+import time
+from pathlib import Path
+
+import numpy as np
+
+from surgisim import scenario as scenario_mod
+from surgisim.runner import Simulation
+
+
+def benchmark(name: str) -> dict:
+    sc = scenario_mod.load(name)
+    sim = Simulation(sc)
+    metrics = sim.run()
+    frames = metrics["frames"]
+    loop_ms = 1e3 * metrics["wall_time_s"] / frames
+    # Joint states at the exposures, then render those poses alone.
+    every = sim.camera_every // sim.control_every if sim.camera_every >= sim.control_every else 1
+    poses = sim.history.q[::every][:frames]
+    start = time.perf_counter()
+    for q in poses:
+        sim.scene.set_joints(sim.robot, q)
+        sim.render(sim.camera_pose())
+    render_ms = 1e3 * (time.perf_counter() - start) / len(poses)
+    sim.close()
+    return {
+        "scenario": name,
+        "resolution": f"{sc.camera.width}x{sc.camera.height}",
+        "frames": frames,
+        "render_only_ms_per_frame": round(render_ms, 3),
+        "loop_ms_per_frame": round(loop_ms, 3),
+        "overhead_ratio": round(loop_ms / render_ms, 3),
+        "realtime_factor": round(metrics["realtime_factor"], 3),
+    }
+
+
+def write_results(results: list, path: Path) -> None:
+    machine = {"python": platform.python_version(), "machine": platform.machine(),
+               "processor": platform.processor() or platform.machine(), "cpus": _cpus(),
+               "numpy": np.__version__}
+    path.write_text(json.dumps({"machine": machine, "results": results}, indent=2) + "\n")
+
+
+def _cpus() -> int:
+    import os
+
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()

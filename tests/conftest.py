@@ -1,0 +1,25 @@
+import numpy as np
+import pytest
+
+from surgisim.runner import Simulation
+from surgisim.scenario import load
+
+
+@pytest.fixture
+def make_sim():
+    """Build a Simulation of a scenario with overrides; closes it after the test."""
+    sims = []
+
+    def build(name="laparoscope_centering", *overrides, recorder=None):
+        sim = Simulation(load(name, tuple(overrides)), recorder=recorder)
+        sims.append(sim)
+        return sim
+
+    yield build
+    for sim in sims:
+        sim.close()
+
+
+def true_error(sim) -> np.ndarray:
+    """|true spot pixel - desired| per processed frame (ground truth, for assertions)."""
+    return np.linalg.norm(np.array(sim.history.true_px) - sim.desired_px, axis=1)

@@ -1,0 +1,102 @@
+"""User mistakes give one line naming the file, the key and what was expected."""
+import subprocess
+import sys
+
+import pytest
+
+from surgisim import ROOT
+from surgisim.cli import main
+from surgisim.scenario import ScenarioError, load
+
+BASE = (ROOT / "scenarios" / "laparoscope_centering.toml").read_text()
+
+
+def write(tmp_path, text):
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    return str(path)
+
+
+def error_of(*args, **kwargs) -> str:
+    with pytest.raises(ScenarioError) as info:
+        load(*args, **kwargs)
+    message = str(info.value)
+    assert "\n" not in message
+    return message
+
+
+def test_the_default_scenario_is_valid():
+    sc = load("laparoscope_centering")
+    assert sc.controller.gain > 0 and sc.expect
+
+
+def test_malformed_toml_names_the_file(tmp_path):
+    path = write(tmp_path, BASE.replace("[camera]", "[camera"))
+    message = error_of(path)
+    assert message.startswith(path) and "not valid TOML" in message
+
+
+def test_unknown_key_suggests_the_nearest(tmp_path):
+    path = write(tmp_path, BASE.replace("gain = ", "gian = "))
+    message = error_of(path)
+    assert path in message and "controller.gian" in message and "'gain'" in message
+
+
+def test_unknown_section_suggests_the_nearest(tmp_path):
+    message = error_of(write(tmp_path, BASE.replace("[vision]", "[visoin]")))
+    assert "[visoin]" in message and "'vision'" in message
+
+
+@pytest.mark.parametrize("override, key, expected", [
+    ("controller.gain=-1", "controller.gain", "a finite number >= 0"),
+    ("camera.fx=nan", "camera.fx", "a finite number > 0"),
+    ("camera.width=12.5", "camera.width", "an integer"),
+    ("controller.interaction='currant'", "controller.interaction", "one of"),
+    ("robot.q0=[0, 0]", "robot.q0", "a list of 4 finite numbers"),
+    ("camera.rate_hz=33", "camera.rate_hz", "whole number of run.physics_dt_s"),
+    ("camera.far_m=0.001", "camera.far_m", "> camera.near_m"),
+    ("phantom.organ_mesh='phantoms/missing.obj'", "phantom.organ_mesh", "file not found"),
+    ("robot.urdf='robots/nope.urdf'", "robot.urdf", "file not found"),
+    ("expect.final_error_px='small'", "expect.final_error_px", 'a criterion like "< 0.5"'),
+])
+def test_bad_values_name_the_key_and_what_was_expected(override, key, expected):
+    message = error_of("laparoscope_centering", (override,))
+    assert "laparoscope_centering.toml" in message and key in message and expected in message, message
+
+
+def test_out_of_limit_start_and_unknown_camera_frame(make_sim):
+    with pytest.raises(ScenarioError, match=r"robot.q0: expected values within the joint limits"):
+        make_sim("laparoscope_centering", "robot.q0=[0, 0, 0.5, 0]")
+    with pytest.raises(ScenarioError, match=r"robot: .*no frame 'camera_45deg'.*camera_0deg, camera_30deg"):
+        make_sim("laparoscope_centering", "robot.camera_frame='camera_45deg'")
+
+
+def test_bad_override_syntax_and_unknown_scenario():
+    assert "expected section.key=value" in error_of("laparoscope_centering", ("gain=3",))
+    assert "did you mean 'laparoscope_centering'" in error_of("laparoscope_centring")
+
+
+def test_cli_prints_one_line_and_exits_2(tmp_path, capsys):
+    code = main(["run", write(tmp_path, BASE.replace("gain = ", "gian = ")), "--no-record"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2
+    assert len(err) == 1 and err[0].startswith("surgisim: error:") and "controller.gian" in err[0]
+
+
+def test_console_script_gives_no_traceback(tmp_path):
+    exe = ROOT / ".venv" / "bin" / "surgisim"
+    cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "surgisim.cli"]
+    out = subprocess.run(cmd + ["run", "laparoscope_centering", "--set", "camera.fx=-3", "--no-record"],
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode == 2
+    assert "Traceback" not in out.stderr and out.stderr.strip().count("\n") == 0
+    assert "camera.fx: expected a finite number > 0" in out.stderr
+
+
+def test_cli_lists_scenarios(capsys):
+    assert main(["list"]) == 0
+    assert "laparoscope_centering" in capsys.readouterr().out
+
+
+def test_infinite_values_are_rejected():
+    assert "camera.latency_s" in error_of("laparoscope_centering", ("camera.latency_s=inf",))

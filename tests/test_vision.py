@@ -1,0 +1,56 @@
+"""The spot detector: sub-pixel centroid, and rejection of bright things that are not the spot."""
+import cv2
+import numpy as np
+
+from surgisim.vision.spots import SpotDetectorParams, detect_spot
+
+PARAMS = SpotDetectorParams(threshold=180, min_area_px=6, max_area_px=2000, max_elongation=2.0)
+
+
+def tissue(rng):
+    img = np.full((240, 320, 3), (150, 55, 45), np.uint8)
+    return np.clip(img + rng.normal(0, 3, img.shape), 0, 255).astype(np.uint8)
+
+
+def draw_disc(img, u, v, r, colour=(220, 250, 220), scale=16):
+    """Anti-aliased disc at a sub-pixel centre (drawn at 1/16 px resolution)."""
+    cv2.circle(img, (int(round(u * scale)), int(round(v * scale))), int(r * scale), colour, -1, cv2.LINE_AA, shift=4)
+
+
+def test_subpixel_centroid_of_a_disc():
+    rng = np.random.default_rng(0)
+    worst = 0.0
+    for _ in range(20):
+        u, v = rng.uniform(30, 290), rng.uniform(30, 210)
+        img = tissue(rng)
+        draw_disc(img, u, v, 5.0)
+        det = detect_spot(img, PARAMS)
+        assert det.status == "found"
+        worst = max(worst, np.hypot(det.spot.u - u, det.spot.v - v))
+    assert worst < 0.1, worst
+
+
+def test_streak_and_glare_are_rejected_spot_kept():
+    rng = np.random.default_rng(1)
+    img = tissue(rng)
+    draw_disc(img, 200.3, 80.7, 5.0)
+    cv2.line(img, (40, 40), (80, 55), (255, 255, 255), 3)          # specular streak: long and thin
+    cv2.circle(img, (100, 180), 40, (255, 255, 255), -1)            # large glare: too big
+    det = detect_spot(img, PARAMS)
+    assert det.status == "found"
+    assert np.hypot(det.spot.u - 200.3, det.spot.v - 80.7) < 0.1
+    assert len(det.rejected) == 2
+
+
+def test_two_spot_like_blobs_are_ambiguous_not_guessed():
+    rng = np.random.default_rng(2)
+    img = tissue(rng)
+    draw_disc(img, 100, 100, 5.0)
+    draw_disc(img, 220, 150, 5.0)
+    det = detect_spot(img, PARAMS)
+    assert det.spot is None and det.status == "ambiguous"
+
+
+def test_nothing_bright_means_not_found():
+    det = detect_spot(tissue(np.random.default_rng(3)), PARAMS)
+    assert det.spot is None and det.status == "not found"
