@@ -62,7 +62,7 @@ def liver_surface(n_theta=50, n_phi=60):
     return np.stack([x, y, z - z.min()], axis=-1)
 
 
-def bowl_surface(n_theta=24, n_phi=48):
+def bowl_surface(n_theta=10, n_phi=24):
     """Cavity bowl (inner surface), open at the top: rim at z = 0.12, floor at z = -0.02."""
     a, b, c = 0.22, 0.18, 0.14
     th = np.linspace(np.pi / 2, np.pi, n_theta + 1)  # equator (rim) to the bottom

@@ -11,6 +11,7 @@ Every physics step n (time n dt):
      robot is posed, and the fulcrum error is measured on PyBullet's shaft link.
 Ground truth (true spot, camera pose) goes to the history for metrics, never to the controller.
 """
+import contextlib
 import math
 import time
 from collections import deque
@@ -45,6 +46,16 @@ class History:
     qdot: list = field(default_factory=list)
 
 
+@contextlib.contextmanager
+def _loading(source: str, section: str):
+    """Turn a file that exists but does not load (bad URDF, bad mesh) into a one-line error."""
+    try:
+        yield
+    except Exception as exc:  # Pinocchio, PyBullet and OpenCV each raise their own types
+        first_line = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
+        raise ScenarioError(f"{source}: {section}: {first_line}") from None
+
+
 def _steps(period: float, dt: float) -> int:
     return int(round(period / dt))
 
@@ -57,15 +68,15 @@ class Simulation:
         self.dt = sc.run.physics_dt_s
         self.scene = Scene()
         wMo = homogeneous(rpy_matrix([0.0, 0.0, math.radians(sc.phantom.yaw_deg)]), sc.phantom.position_m)
-        self.phantom = load_phantom(self.scene, (resolve(sc.phantom.organ_mesh), resolve(sc.phantom.organ_texture)),
-                                    (resolve(sc.phantom.cavity_mesh), resolve(sc.phantom.cavity_texture)), wMo)
+        with _loading(sc.source, "phantom"):
+            self.phantom = load_phantom(self.scene,
+                                        (resolve(sc.phantom.organ_mesh), resolve(sc.phantom.organ_texture)),
+                                        (resolve(sc.phantom.cavity_mesh), resolve(sc.phantom.cavity_texture)), wMo)
         self.wMt = homogeneous(rpy_matrix(np.radians(sc.robot.trocar_rpy_deg)), sc.robot.trocar_xyz)
         urdf = resolve(sc.robot.urdf)
-        try:
+        with _loading(sc.source, "robot"):
             self.holder = FulcrumHolder(urdf, sc.robot.camera_frame, self.wMt)
-        except ValueError as exc:
-            raise ScenarioError(f"{sc.source}: robot: {exc}") from None
-        self.robot, links = self.scene.load_robot(urdf, self.wMt)
+            self.robot, links = self.scene.load_robot(urdf, self.wMt)
         self.camera_link, self.shaft_link = links[sc.robot.camera_frame], links[SHAFT_LINK]
         q0 = np.array(sc.robot.q0)
         if np.any(q0 < self.holder.lower) or np.any(q0 > self.holder.upper):

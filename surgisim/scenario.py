@@ -339,6 +339,14 @@ def _cross_check(where: str, s: Scenario) -> None:
     if s.camera.far_m <= s.camera.near_m:
         raise ScenarioError(f"{where}: camera.far_m: expected a number > camera.near_m ({s.camera.near_m:g}), "
                             f"got {s.camera.far_m:g}")
+    for key, value, size in (("camera.cx", s.camera.cx, s.camera.width), ("camera.cy", s.camera.cy, s.camera.height)):
+        if not 0 <= value <= size - 1:
+            raise ScenarioError(f"{where}: {key}: expected a principal point inside the image (0 .. {size - 1}), "
+                                f"got {value:g}")
+    if s.controller.desired_px and not (0 <= s.controller.desired_px[0] <= s.camera.width - 1
+                                        and 0 <= s.controller.desired_px[1] <= s.camera.height - 1):
+        raise ScenarioError(f"{where}: controller.desired_px: expected a pixel inside the "
+                            f"{s.camera.width}x{s.camera.height} image, got {list(s.controller.desired_px)}")
     if s.vision.max_area_px < s.vision.min_area_px:
         raise ScenarioError(f"{where}: vision.max_area_px: expected an integer >= vision.min_area_px "
                             f"({s.vision.min_area_px}), got {s.vision.max_area_px}")

@@ -72,6 +72,7 @@ def test_wrong_depth_scales_the_rate_as_the_model_predicts(make_sim, depth_facto
     ("controller.interaction='desired'",),
     ("controller.interaction='mean'", "controller.depth_m=0.1"),     # depth over-estimated 2x
     ("controller.depth_m=0.025",),                                   # under-estimated 2x
+    ("robot.camera_frame='camera_30deg'", "robot.q0=[-0.3, 0.1, 0.07, 0.3]"),  # 30 degree oblique scope
 ])
 def test_variants_converge(make_sim, overrides):
     sim = make_sim("laparoscope_centering", *overrides)

@@ -58,6 +58,8 @@ def test_unknown_section_suggests_the_nearest(tmp_path):
     ("phantom.organ_mesh='phantoms/missing.obj'", "phantom.organ_mesh", "file not found"),
     ("robot.urdf='robots/nope.urdf'", "robot.urdf", "file not found"),
     ("expect.final_error_px='small'", "expect.final_error_px", 'a criterion like "< 0.5"'),
+    ("camera.cx=400", "camera.cx", "a principal point inside the image"),
+    ("controller.desired_px=[10, 500]", "controller.desired_px", "a pixel inside the 320x240 image"),
 ])
 def test_bad_values_name_the_key_and_what_was_expected(override, key, expected):
     message = error_of("laparoscope_centering", (override,))
@@ -69,6 +71,19 @@ def test_out_of_limit_start_and_unknown_camera_frame(make_sim):
         make_sim("laparoscope_centering", "robot.q0=[0, 0, 0.5, 0]")
     with pytest.raises(ScenarioError, match=r"robot: .*no frame 'camera_45deg'.*camera_0deg, camera_30deg"):
         make_sim("laparoscope_centering", "robot.camera_frame='camera_45deg'")
+
+
+@pytest.mark.parametrize("key, text", [
+    ("robot.urdf", "<robot name='broken'><link name='a'>"),
+    ("phantom.organ_mesh", "this is not a mesh\n"),
+])
+def test_files_that_exist_but_do_not_load_give_one_line(tmp_path, make_sim, key, text):
+    bad = tmp_path / ("bad.urdf" if key == "robot.urdf" else "bad.obj")
+    bad.write_text(text)
+    with pytest.raises(ScenarioError) as info:
+        make_sim("laparoscope_centering", f"{key}='{bad}'")
+    message = str(info.value)
+    assert "\n" not in message and "laparoscope_centering.toml" in message and key.split(".")[0] in message
 
 
 def test_bad_override_syntax_and_unknown_scenario():

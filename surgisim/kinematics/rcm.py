@@ -16,6 +16,7 @@ import numpy as np
 import pinocchio as pin
 
 from surgisim.linalg import damped_pinv
+from surgisim.quiet import quiet_c_output
 
 JOINTS = ("trocar_pitch", "trocar_yaw", "insertion", "roll")
 TIP_FRAME = "scope_tip"
@@ -28,7 +29,8 @@ class FulcrumHolder:
     """Kinematics of the 4-DOF holder: camera pose, Jacobians, the feasible-twist map."""
 
     def __init__(self, urdf: Path, camera_frame: str, wMt: np.ndarray):
-        self.model = pin.buildModelFromUrdf(str(urdf))
+        with quiet_c_output():
+            self.model = pin.buildModelFromUrdf(str(urdf))
         self.data = self.model.createData()
         names = tuple(self.model.names[1:])
         if names != JOINTS:

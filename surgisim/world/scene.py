@@ -4,35 +4,14 @@ Each Scene owns a DIRECT-mode BulletClient, so several simulations live side by 
 process. Bodies are posed kinematically (the robot's joints are reset from the simulated joint
 state every physics step); nothing here integrates dynamics. World frame w: metres, z up.
 """
-import contextlib
-import os
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from surgisim.quiet import quiet_c_output
 
-@contextlib.contextmanager
-def _quiet():
-    """Silence the C-level chatter PyBullet prints on import and while loading files."""
-    try:
-        saved = os.dup(1), os.dup(2)
-    except OSError:  # no usable file descriptors (e.g. captured streams): print as is
-        yield
-        return
-    with open(os.devnull, "w") as devnull:
-        os.dup2(devnull.fileno(), 1)
-        os.dup2(devnull.fileno(), 2)
-        try:
-            yield
-        finally:
-            os.dup2(saved[0], 1)
-            os.dup2(saved[1], 2)
-            os.close(saved[0])
-            os.close(saved[1])
-
-
-with _quiet():
+with quiet_c_output():
     import pybullet as pb
     from pybullet_utils.bullet_client import BulletClient
 
@@ -63,7 +42,7 @@ class Scene:
     """One PyBullet world: load bodies, pose them, ray-cast, render."""
 
     def __init__(self):
-        with _quiet():
+        with quiet_c_output():
             self.client = BulletClient(connection_mode=pb.DIRECT)
 
     def close(self) -> None:
@@ -72,7 +51,7 @@ class Scene:
     # --- bodies -----------------------------------------------------------------------------
     def load_robot(self, urdf: Path, wMt: np.ndarray) -> tuple[int, dict]:
         """Load a fixed-base URDF with its root at wMt; returns (body id, {link name: index})."""
-        with _quiet():
+        with quiet_c_output():
             body = self.client.loadURDF(str(urdf), basePosition=wMt[:3, 3].tolist(),
                                         baseOrientation=_quaternion(wMt[:3, :3]), useFixedBase=True)
         links = {self.client.getJointInfo(body, j)[12].decode(): j for j in range(self.client.getNumJoints(body))}
@@ -81,12 +60,20 @@ class Scene:
     def load_textured_mesh(self, obj: Path, texture: Path, wMo: np.ndarray, collide: bool) -> int:
         """A static textured mesh (an organ, a cavity wall); collide=True makes it ray-castable."""
         c = self.client
-        with _quiet():
-            visual = c.createVisualShape(pb.GEOM_MESH, fileName=str(obj))
-            collision = (c.createCollisionShape(pb.GEOM_MESH, fileName=str(obj), flags=pb.GEOM_FORCE_CONCAVE_TRIMESH)
-                         if collide else -1)
+        with quiet_c_output():
+            try:
+                visual = c.createVisualShape(pb.GEOM_MESH, fileName=str(obj))
+                collision = (c.createCollisionShape(pb.GEOM_MESH, fileName=str(obj),
+                                                    flags=pb.GEOM_FORCE_CONCAVE_TRIMESH) if collide else -1)
+            except pb.error:
+                visual = -1
+            if visual < 0 or (collide and collision < 0):
+                raise ValueError(f"could not load mesh {obj}")
             body = c.createMultiBody(0.0, collision, visual, wMo[:3, 3].tolist(), _quaternion(wMo[:3, :3]))
-            c.changeVisualShape(body, -1, textureUniqueId=c.loadTexture(str(texture)), rgbaColor=[1, 1, 1, 1])
+            tex = c.loadTexture(str(texture))
+            if tex < 0:
+                raise ValueError(f"could not load texture {texture}")
+            c.changeVisualShape(body, -1, textureUniqueId=tex, rgbaColor=[1, 1, 1, 1])
         return body
 
     def add_marker(self, shape: str, size: tuple, rgba: tuple) -> int:
