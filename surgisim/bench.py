@@ -6,6 +6,7 @@ loop (physics, rendering, noise, vision, control) without recording. overhead_ra
 render-only: rendering is the floor, the goal is <= 1.25.
 """
 import json
+import os
 import platform
 import time
 from pathlib import Path
@@ -43,13 +44,19 @@ def benchmark(name: str) -> dict:
 
 
 def write_results(results: list, path: Path) -> None:
-    machine = {"python": platform.python_version(), "machine": platform.machine(),
-               "processor": platform.processor() or platform.machine(), "cpus": _cpus(),
-               "numpy": np.__version__}
+    machine = {"cpu": _cpu_model(), "cpus": _cpus(), "arch": platform.machine(),
+               "python": platform.python_version(), "numpy": np.__version__}
     path.write_text(json.dumps({"machine": machine, "results": results}, indent=2) + "\n")
 
 
 def _cpus() -> int:
-    import os
-
     return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+
+
+def _cpu_model() -> str:
+    cpuinfo = Path("/proc/cpuinfo")
+    if cpuinfo.exists():
+        for line in cpuinfo.read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    return platform.processor() or platform.machine()
