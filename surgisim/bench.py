@@ -1,7 +1,7 @@
 """Benchmark: the loop's cost per camera frame against rendering alone, same scene and poses.
 
 render_only_ms_per_frame renders the frames the loop exposed (same resolution, same camera
-poses, replayed from the run's joint history) and nothing else; loop_ms_per_frame is the whole
+poses, replayed from the run's history) and nothing else; loop_ms_per_frame is the whole
 loop (physics, rendering, noise, vision, control) without recording. overhead_ratio = loop /
 render-only: rendering is the floor, the goal is <= 1.25.
 """
@@ -17,20 +17,17 @@ from surgisim import scenario as scenario_mod
 from surgisim.runner import Simulation
 
 
-def benchmark(name: str) -> dict:
+def benchmark(name: str, duration: float | None = None) -> dict:
+    """Loop and render-alone cost of one scenario (its own duration unless given, seconds)."""
     sc = scenario_mod.load(name)
     sim = Simulation(sc)
-    metrics = sim.run()
+    metrics = sim.run(duration)
     frames = metrics["frames"]
     loop_ms = 1e3 * metrics["wall_time_s"] / frames
-    # Joint states at the exposures, then render those poses alone.
-    every = sim.camera_every // sim.control_every if sim.camera_every >= sim.control_every else 1
-    poses = sim.history.q[::every][:frames]
     start = time.perf_counter()
-    for q in poses:
-        sim.scene.set_joints(sim.robot, q)
-        sim.render(sim.camera_pose())
-    render_ms = 1e3 * (time.perf_counter() - start) / len(poses)
+    for wMc in sim.history.wMc:
+        sim.render(wMc)
+    render_ms = 1e3 * (time.perf_counter() - start) / len(sim.history.wMc)
     sim.close()
     return {
         "scenario": name,

@@ -63,6 +63,9 @@ def cmd_run(args) -> int:
         overrides.append(f"run.duration_s={args.duration}")
     sc = scenario_mod.load(args.scenario, tuple(overrides))
     record = None if args.no_record else Path(args.record or ROOT / "recordings" / f"{sc.name}.rrd")
+    for option, path in (("--metrics", args.metrics), ("--record", args.record)):
+        if path and not Path(path).parent.is_dir():
+            raise ScenarioError(f"{option} {path}: expected a file in an existing folder")
     recorder = Recorder(record, sc.run.record_image_hz) if record else None
     sim = Simulation(sc, recorder=recorder)
     print(f"{sc.name}: {sc.description}", file=sys.stderr)
@@ -77,13 +80,18 @@ def cmd_run(args) -> int:
     for key, value in metrics.items():
         print(f"{key:28s} {_fmt(value)}")
     if args.metrics:
-        Path(args.metrics).write_text(json.dumps(metrics, indent=2) + "\n")
+        try:
+            Path(args.metrics).write_text(json.dumps(metrics, indent=2) + "\n")
+        except OSError as exc:
+            raise ScenarioError(f"--metrics {args.metrics}: {exc.strerror}") from None
     if record:
-        print(f"recording: {record}  (open it with: rerun {record})")
-    failed = [c for c in sc.expect if not c.holds(metrics)]
+        viewer = Path(sys.executable).parent / "rerun"
+        print(f"recording: {record}  (open it with: {viewer if viewer.exists() else 'rerun'} {record})")
+    failed = []
     for c in sc.expect:
-        verdict = "ok  " if c.holds(metrics) else "FAIL"
-        print(f"{verdict} {c}  (got {_fmt(metrics.get(c.metric))})")
+        holds = c.holds(metrics)
+        failed += [] if holds else [c]
+        print(f"{'ok  ' if holds else 'FAIL'} {c}  (got {_fmt(metrics.get(c.metric))})")
     if failed:
         print(f"{len(failed)} criterion(s) failed: " + "; ".join(str(c) for c in failed), file=sys.stderr)
         return 1

@@ -6,6 +6,11 @@ import numpy as np
 
 SETTLE_PX = 1.0
 
+#: Every metric a run reports (the keys [expect] may name), in the order they are printed.
+METRICS = ("initial_error_px", "final_error_px", "final_measured_error_px", "settling_time_s",
+           "max_overshoot_ratio", "detection_error_max_px", "fulcrum_error_max_m", "features_lost_frames",
+           "rejected_commands", "frames", "sim_time_s", "wall_time_s", "realtime_factor")
+
 
 def settling_time(t: np.ndarray, err: np.ndarray, band: float = SETTLE_PX) -> float | None:
     """First time after which the error stays below band until the end; None if it never does."""

@@ -27,33 +27,40 @@ from surgisim.kinematics.joints import integrate, saturate
 from surgisim.kinematics.rcm import SHAFT_LINK, FulcrumHolder, fulcrum_error
 from surgisim.linalg import homogeneous, rpy_matrix
 from surgisim.scenario import Scenario, ScenarioError, resolve
-from surgisim.vision.spots import SpotDetection, SpotDetectorParams, detect_spot
+from surgisim.vision.spots import SpotDetectorParams, detect_spot
 from surgisim.world.lights import LaserPointer, add_specular_highlight
-from surgisim.world.phantom import load_phantom
 from surgisim.world.scene import Lighting, Scene
 
 
 @dataclass
 class History:
-    """Per processed frame (times are exposure times, s) and per control step."""
+    """Per processed frame (times are exposure times, s) and per control step (times after it)."""
 
     frame_t: list = field(default_factory=list)
     measured_px: list = field(default_factory=list)   # (u, v) or (nan, nan) when lost
-    true_px: list = field(default_factory=list)       # (u, v) or (nan, nan) when not in view
-    status: list = field(default_factory=list)
+    true_px: list = field(default_factory=list)       # (u, v) or (nan, nan) when not in view (truth)
+    wMc: list = field(default_factory=list)           # camera pose at the exposure (truth)
     control_t: list = field(default_factory=list)
     q: list = field(default_factory=list)
     qdot: list = field(default_factory=list)
 
 
 @contextlib.contextmanager
-def _loading(source: str, section: str):
-    """Turn a file that exists but does not load (bad URDF, bad mesh) into a one-line error."""
+def _loading(source: str, key: str):
+    """Turn a file that exists but does not load (bad URDF, bad mesh) into a one-line error.
+
+    Scene and FulcrumHolder raise ValueError; Pinocchio's URDF parser raises ValueError or
+    RuntimeError.
+    """
     try:
         yield
-    except Exception as exc:  # Pinocchio, PyBullet and OpenCV each raise their own types
+    except (ValueError, RuntimeError) as exc:
         first_line = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
-        raise ScenarioError(f"{source}: {section}: {first_line}") from None
+        raise ScenarioError(f"{source}: {key}: {first_line}") from None
+
+
+def _finite_or_none(value):
+    return None if isinstance(value, float) and not math.isfinite(value) else value
 
 
 def _steps(period: float, dt: float) -> int:
@@ -67,16 +74,19 @@ class Simulation:
         sc = self.scenario = scenario
         self.dt = sc.run.physics_dt_s
         self.scene = Scene()
-        wMo = homogeneous(rpy_matrix([0.0, 0.0, math.radians(sc.phantom.yaw_deg)]), sc.phantom.position_m)
-        with _loading(sc.source, "phantom"):
-            self.phantom = load_phantom(self.scene,
-                                        (resolve(sc.phantom.organ_mesh), resolve(sc.phantom.organ_texture)),
-                                        (resolve(sc.phantom.cavity_mesh), resolve(sc.phantom.cavity_texture)), wMo)
+        ph = sc.phantom
+        self.wMo = homogeneous(rpy_matrix([0.0, 0.0, math.radians(ph.yaw_deg)]), ph.position_m)
+        with _loading(sc.source, "phantom.organ_mesh"):
+            self.organ_body = self.scene.load_textured_mesh(resolve(ph.organ_mesh), resolve(ph.organ_texture),
+                                                            self.wMo, collide=True)
+        with _loading(sc.source, "phantom.cavity_mesh"):
+            self.scene.load_textured_mesh(resolve(ph.cavity_mesh), resolve(ph.cavity_texture), self.wMo, collide=True)
         self.wMt = homogeneous(rpy_matrix(np.radians(sc.robot.trocar_rpy_deg)), sc.robot.trocar_xyz)
         urdf = resolve(sc.robot.urdf)
-        with _loading(sc.source, "robot"):
-            self.holder = FulcrumHolder(urdf, sc.robot.camera_frame, self.wMt)
+        with _loading(sc.source, "robot.urdf"):
             self.robot, links = self.scene.load_robot(urdf, self.wMt)
+        with _loading(sc.source, "robot.camera_frame"):
+            self.holder = FulcrumHolder(urdf, sc.robot.camera_frame, self.wMt)
         self.camera_link, self.shaft_link = links[sc.robot.camera_frame], links[SHAFT_LINK]
         q0 = np.array(sc.robot.q0)
         if np.any(q0 < self.holder.lower) or np.any(q0 > self.holder.upper):
@@ -112,12 +122,11 @@ class Simulation:
         self.qdot_cmd = np.zeros(4)
         self.qdot = np.zeros(4)
         self.measurement: np.ndarray | None = None
-        self.last_detection: SpotDetection | None = None
         self._commands: deque = deque()
         self.history = History()
         self.rejected_commands = 0
         self.scene.set_joints(self.robot, self.q)
-        self.fulcrum_max = self.fulcrum_error()
+        self.fulcrum_now = self.fulcrum_max = self.fulcrum_error()
         if recorder is not None:
             recorder.start(self)
 
@@ -162,13 +171,12 @@ class Simulation:
 
     def _process(self, frame: Frame) -> None:
         det = detect_spot(frame.image, self.detector)
-        self.last_detection = det
         self.measurement = det.spot.uv if det.spot is not None else None
         h = self.history
         h.frame_t.append(frame.step * self.dt)
         h.measured_px.append(self.measurement if self.measurement is not None else np.full(2, np.nan))
         h.true_px.append(frame.truth["spot_px"])
-        h.status.append(det.status)
+        h.wMc.append(frame.truth["wMc"])
         if self.recorder is not None:
             self.recorder.frame(self, frame, det)
 
@@ -180,6 +188,7 @@ class Simulation:
         self._commands.append((self.n + self.compute_delay, qdot))
 
     def step(self) -> None:
+        """Advance one physics step: expose, deliver, control, actuate (see the module docstring)."""
         if self.n % self.camera_every == 0:
             self._expose()
         for frame in self.acquisition.delivered(self.n):
@@ -190,14 +199,16 @@ class Simulation:
             self.qdot_cmd = saturate(self._commands.popleft()[1], self.holder.velocity_limit)
         self.q, self.qdot = integrate(self.q, self.qdot_cmd, self.dt, self.holder.lower, self.holder.upper)
         self.scene.set_joints(self.robot, self.q)
-        self.fulcrum_max = max(self.fulcrum_max, self.fulcrum_error())
-        if self.n % self.control_every == 0:
+        self.fulcrum_now = self.fulcrum_error()
+        self.fulcrum_max = max(self.fulcrum_max, self.fulcrum_now)
+        control_step = self.n % self.control_every == 0
+        self.n += 1
+        if control_step:  # the state reached at the end of this step, stamped with its time
             self.history.control_t.append(self.t)
             self.history.q.append(self.q.copy())
             self.history.qdot.append(self.qdot.copy())
             if self.recorder is not None:
                 self.recorder.state(self)
-        self.n += 1
 
     def run(self, duration: float | None = None, progress=None) -> dict:
         """Step for duration seconds (the scenario's by default); returns the metrics."""
@@ -211,7 +222,16 @@ class Simulation:
         return self.metrics(wall)
 
     def metrics(self, wall_time_s: float) -> dict:
+        """The run's metrics (metrics.METRICS), from ground truth; None where undefined (no frame
+        processed yet; overshoot once the spot left the view)."""
         h = self.history
+        sim_time = self.t
+        out = dict.fromkeys(m.METRICS)
+        out.update(fulcrum_error_max_m=self.fulcrum_max, rejected_commands=self.rejected_commands,
+                   frames=len(h.frame_t), sim_time_s=sim_time, wall_time_s=wall_time_s,
+                   realtime_factor=sim_time / wall_time_s if wall_time_s > 0 else None)
+        if not h.frame_t:
+            return out
         t = np.array(h.frame_t)
         e_true = np.array(h.true_px) - self.desired_px
         e_meas = np.array(h.measured_px) - self.desired_px
@@ -219,19 +239,13 @@ class Simulation:
         found = ~np.isnan(e_meas[:, 0])
         in_view = ~np.isnan(err)
         detection_error = np.linalg.norm(np.array(h.measured_px) - np.array(h.true_px), axis=1)[found & in_view]
-        sim_time = self.t
-        return {
-            "initial_error_px": float(err[0]),
-            "final_error_px": float(err[-1]),
-            "final_measured_error_px": float(np.linalg.norm(e_meas[-1])),
-            "settling_time_s": m.settling_time(t, err),
-            "max_overshoot_ratio": m.max_overshoot_ratio(e_true) if in_view.all() else None,
-            "detection_error_max_px": float(detection_error.max()) if len(detection_error) else None,
-            "fulcrum_error_max_m": self.fulcrum_max,
-            "features_lost_frames": int((~found).sum()),
-            "rejected_commands": self.rejected_commands,
-            "frames": len(t),
-            "sim_time_s": sim_time,
-            "wall_time_s": wall_time_s,
-            "realtime_factor": sim_time / wall_time_s if wall_time_s > 0 else None,
-        }
+        out.update(
+            initial_error_px=float(err[0]),
+            final_error_px=float(err[-1]),
+            final_measured_error_px=float(np.linalg.norm(e_meas[-1])),
+            settling_time_s=m.settling_time(t, err),
+            max_overshoot_ratio=m.max_overshoot_ratio(e_true) if in_view.all() else None,
+            detection_error_max_px=float(detection_error.max()) if len(detection_error) else None,
+            features_lost_frames=int((~found).sum()),
+        )
+        return {k: _finite_or_none(v) for k, v in out.items()}

@@ -14,7 +14,10 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import cv2
+
 from surgisim import ROOT
+from surgisim.metrics import METRICS
 
 
 class ScenarioError(Exception):
@@ -31,8 +34,8 @@ def num(default, lo=-math.inf, hi=math.inf, lo_open=False):
     return _spec(default, "float", lo=lo, hi=hi, lo_open=lo_open)
 
 
-def integer(default, lo=-math.inf, hi=math.inf):
-    return _spec(default, "int", lo=lo, hi=hi)
+def integer(default, lo=-math.inf, hi=math.inf, options=None):
+    return _spec(default, "int", lo=lo, hi=hi, options=options)
 
 
 def choice(default, *options):
@@ -40,8 +43,9 @@ def choice(default, *options):
 
 
 def vector(default, n=None, lo=-math.inf, hi=math.inf):
-    """A list of n numbers (any length when n is None; an empty list allowed when default is [])."""
-    return _spec(default, "vector", n=n, lo=lo, hi=hi)
+    """A list of n numbers (any length when n is None); an empty list only where the default is
+    [] (meaning "derive it": the image centre, the true intrinsics)."""
+    return _spec(default, "vector", n=n, lo=lo, hi=hi, allow_empty=not default)
 
 
 def rows(default, width):
@@ -52,6 +56,11 @@ def rows(default, width):
 def path(default):
     """A file path, relative to the repository root (or absolute); it must exist."""
     return _spec(default, "path")
+
+
+def image(default):
+    """An image file (PNG, JPEG) that OpenCV can read."""
+    return _spec(default, "image")
 
 
 @dataclass(frozen=True)
@@ -81,9 +90,9 @@ class Camera:
 @dataclass(frozen=True)
 class Phantom:
     organ_mesh: str = path("phantoms/liver.obj")
-    organ_texture: str = path("phantoms/liver_texture.png")
+    organ_texture: str = image("phantoms/liver_texture.png")
     cavity_mesh: str = path("phantoms/cavity.obj")
-    cavity_texture: str = path("phantoms/cavity_texture.png")
+    cavity_texture: str = image("phantoms/cavity_texture.png")
     position_m: tuple = vector([0.0, 0.0, 0.0], n=3)
     yaw_deg: float = num(0.0)
     highlights: tuple = rows([], width=3)  # specular streaks: [x_m, y_m, heading_deg] each
@@ -107,8 +116,7 @@ class Vision:
 
 @dataclass(frozen=True)
 class Controller:
-    law: str = choice("point_ibvs", "point_ibvs")
-    dof: int = integer(2, lo=2, hi=4)
+    dof: int = integer(2, options=(2, 4))
     gain: float = num(2.5, lo=0.0)
     interaction: str = choice("current", "current", "desired", "mean")
     depth_m: float = num(0.05, lo=0.0, lo_open=True)
@@ -220,8 +228,10 @@ def _check(where: str, key: str, value, meta: dict):
 
     if kind in ("float", "int"):
         what = ("an integer" if kind == "int" else "a finite number") + (f" {bounds_text()}" if bounds_text() else "")
+        if meta.get("options"):
+            what = "one of " + ", ".join(map(str, meta["options"]))
         if not _number(value) or (kind == "int" and not isinstance(value, int)) or not math.isfinite(value) \
-                or not in_bounds(value):
+                or not in_bounds(value) or (meta.get("options") and value not in meta["options"]):
             fail(what)
         return int(value) if kind == "int" else float(value)
     if kind == "choice":
@@ -229,18 +239,22 @@ def _check(where: str, key: str, value, meta: dict):
         if not isinstance(value, str) or (options and value not in options):
             fail(f"one of {', '.join(map(repr, options))}" if options else "a string")
         return value
-    if kind == "path":
+    if kind in ("path", "image"):
         if not isinstance(value, str):
             fail("a file path (string)")
         if not resolve(value).is_file():
             raise ScenarioError(f"{where}: {key}: file not found: {resolve(value)}")
+        if kind == "image" and cv2.imread(str(resolve(value)), cv2.IMREAD_REDUCED_GRAYSCALE_8) is None:
+            raise ScenarioError(f"{where}: {key}: expected an image file (PNG, JPEG), got {resolve(value)}")
         return value
     if kind == "vector":
         n = meta["n"]
         what = f"a list of {n} finite numbers" if n else "a list of finite numbers"
+        if meta["allow_empty"]:
+            what += " (or [])"
         if not isinstance(value, list) or not all(_number(x) and math.isfinite(x) for x in value):
             fail(what)
-        if value and n and len(value) != n:
+        if (not value and not meta["allow_empty"]) or (value and n and len(value) != n):
             fail(what)
         if not all(in_bounds(x) for x in value):
             fail(f"{what}, each {bounds_text()}")
@@ -267,12 +281,12 @@ def _build(section_cls, where: str, section: str, table: dict):
 def _criteria(where: str, table: dict) -> tuple[Criterion, ...]:
     out = []
     for metric, rule in table.items():
+        if metric not in METRICS:
+            raise ScenarioError(f"{where}: unknown metric expect.{metric}{_suggest(metric, METRICS)}")
         text = str(rule).strip()
         op = next((o for o in ("<=", ">=", "==", "<", ">") if text.startswith(o)), None)
         try:
-            rest = text[len(op):].strip() if op else ""
-            value = {"true": 1.0, "false": 0.0}.get(rest, None)
-            value = float(rest) if value is None else value
+            value = float(text[len(op):]) if op else math.nan
         except ValueError:
             op = None
         if op is None:
@@ -347,6 +361,16 @@ def _cross_check(where: str, s: Scenario) -> None:
                                         and 0 <= s.controller.desired_px[1] <= s.camera.height - 1):
         raise ScenarioError(f"{where}: controller.desired_px: expected a pixel inside the "
                             f"{s.camera.width}x{s.camera.height} image, got {list(s.controller.desired_px)}")
+    if s.controller.intrinsics:
+        fx, fy, cx, cy = s.controller.intrinsics
+        if not (fx > 0 and fy > 0 and 0 <= cx <= s.camera.width - 1 and 0 <= cy <= s.camera.height - 1):
+            raise ScenarioError(f"{where}: controller.intrinsics: expected [fx > 0, fy > 0, cx, cy] with the "
+                                f"principal point inside the image, got {list(s.controller.intrinsics)}")
+    if s.laser.origin_m == s.laser.aim_m:
+        raise ScenarioError(f"{where}: laser.aim_m: expected a point other than laser.origin_m, got {list(s.laser.aim_m)}")
+    if s.run.duration_s <= s.camera.latency_s:
+        raise ScenarioError(f"{where}: run.duration_s: expected more than camera.latency_s ({s.camera.latency_s:g} s) "
+                            f"so that a frame reaches vision, got {s.run.duration_s:g}")
     if s.vision.max_area_px < s.vision.min_area_px:
         raise ScenarioError(f"{where}: vision.max_area_px: expected an integer >= vision.min_area_px "
                             f"({s.vision.min_area_px}), got {s.vision.max_area_px}")

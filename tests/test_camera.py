@@ -51,3 +51,13 @@ def test_frames_reach_vision_after_the_latency(make_sim):
             arrivals.append((sim.history.frame_t[-1], sim.t - sim.dt))
     assert [round(a - e, 9) for e, a in arrivals] == [0.04] * len(arrivals)
     assert [round(e, 9) for e, _ in arrivals] == [0.0, 0.02, 0.04, 0.06]
+
+
+def test_a_command_acts_after_the_compute_delay(make_sim):
+    """First frame delivered at the latency (20 ms); the robot starts moving compute_delay later."""
+    for delay in (0.0, 0.01, 0.03):
+        sim = make_sim("laparoscope_centering", f"controller.compute_delay_s={delay}")
+        q0 = sim.q.copy()
+        while np.array_equal(sim.q, q0):
+            sim.step()
+        assert round((sim.n - 1) * sim.dt, 9) == round(0.02 + delay, 9)

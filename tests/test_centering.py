@@ -6,6 +6,7 @@ import pytest
 
 from surgisim.cli import main
 from conftest import true_error
+from surgisim.vision.spots import detect_spot
 
 
 def test_scenario_meets_its_criteria(tmp_path, capsys):
@@ -44,6 +45,20 @@ def decay_rate(sim, lo_px, hi_px) -> float:
     return -np.polyfit(t[window], np.log(err[window]), 1)[0]
 
 
+def test_the_specular_distractor_is_in_view_and_rejected(make_sim):
+    """The scenario's streak passes the threshold (a plain threshold would pick it) but not the
+    shape test, at the start and at the goal."""
+    sim = make_sim("laparoscope_centering")
+    for duration in (0.0, 3.0):
+        if duration:
+            sim.run(duration)
+        sim.laser.update()
+        det = detect_spot(sim.render(sim.camera_pose()), sim.detector)
+        assert det.status == "found"
+        assert any(b.elongation > 3 * sim.detector.max_elongation and b.area >= sim.detector.min_area_px
+                   for b in det.rejected)
+
+
 def test_kinematic_setting_decays_exponentially_at_lambda(make_sim):
     """Exact depth: |e(t)| = |e0| exp(-lambda t)."""
     gain = 2.0
@@ -73,6 +88,7 @@ def test_wrong_depth_scales_the_rate_as_the_model_predicts(make_sim, depth_facto
     ("controller.interaction='mean'", "controller.depth_m=0.1"),     # depth over-estimated 2x
     ("controller.depth_m=0.025",),                                   # under-estimated 2x
     ("robot.camera_frame='camera_30deg'", "robot.q0=[-0.3, 0.1, 0.07, 0.3]"),  # 30 degree oblique scope
+    ("controller.desired_px=[100, 80]",),                           # any desired pixel
 ])
 def test_variants_converge(make_sim, overrides):
     sim = make_sim("laparoscope_centering", *overrides)

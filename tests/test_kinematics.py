@@ -10,6 +10,8 @@ from surgisim.world.scene import Scene
 
 URDF = ROOT / "robots" / "laparoscope_holder.urdf"
 wMt = homogeneous(rpy_matrix([np.pi, 0.1, 0.2]), [0.01, -0.02, 0.16])
+TROCAR_POSES = [wMt, homogeneous(rpy_matrix(np.radians([180.0, 30.0, 0.0])), [0.0, 0.0, 0.16]),
+                homogeneous(np.array([[0.0, -1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, -1.0]]), [0.0, 0.0, 0.16])]
 
 
 def rotation_angle(R):
@@ -17,11 +19,13 @@ def rotation_angle(R):
     return np.arcsin(min(1.0, np.linalg.norm([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]]) / 2.0))
 
 
+@pytest.mark.parametrize("trocar", range(len(TROCAR_POSES)))
 @pytest.mark.parametrize("camera", ["camera_0deg", "camera_30deg"])
-def test_pinocchio_and_pybullet_give_the_same_camera_pose(camera):
-    holder = FulcrumHolder(URDF, camera, wMt)
+def test_pinocchio_and_pybullet_give_the_same_camera_pose(camera, trocar):
+    """Random joints within limits, trocar poses including exact 180 degree rotations."""
+    holder = FulcrumHolder(URDF, camera, TROCAR_POSES[trocar])
     scene = Scene()
-    body, links = scene.load_robot(URDF, wMt)
+    body, links = scene.load_robot(URDF, TROCAR_POSES[trocar])
     rng = np.random.default_rng(1)
     worst_p = worst_r = 0.0
     for _ in range(200):
@@ -56,7 +60,7 @@ def test_feasible_twist_obeys_the_trocar_constraint():
         np.testing.assert_allclose(holder.twist_basis(q) @ W, expected, atol=1e-12)
         # and the joint rates realise that twist through the full Jacobian
         qdot = holder.joint_rates(q, W)
-        np.testing.assert_allclose(holder.camera_jacobian(q) @ qdot, expected, atol=1e-9)
+        np.testing.assert_allclose(holder.jacobians(q)[0] @ qdot, expected, atol=1e-9)
 
 
 def test_shaft_stays_on_the_trocar_under_random_motion():

@@ -22,3 +22,5 @@ def test_a_10_s_recording_has_scene_images_and_plots_and_stays_under_30_mb(tmp_p
         assert rows[entity] > 0, entity
     assert rows["/world/camera/image"] >= 250  # 25 Hz JPEGs over 10 s (+ the static pinhole)
     assert path.stat().st_size < 30e6, path.stat().st_size
+    reader = rc.RrdReader(str(path))
+    assert len(reader.blueprints()) == 1  # the viewer opens on our layout

@@ -59,6 +59,13 @@ def test_unknown_section_suggests_the_nearest(tmp_path):
     ("robot.urdf='robots/nope.urdf'", "robot.urdf", "file not found"),
     ("expect.final_error_px='small'", "expect.final_error_px", 'a criterion like "< 0.5"'),
     ("camera.cx=400", "camera.cx", "a principal point inside the image"),
+    ("robot.q0=[]", "robot.q0", "a list of 4 finite numbers"),
+    ("controller.dof=3", "controller.dof", "one of 2, 4"),
+    ("controller.intrinsics=[0, 0, 0, 0]", "controller.intrinsics", "fx > 0"),
+    ("laser.aim_m=[0.06, 0.04, 0.16]", "laser.aim_m", "a point other than laser.origin_m"),
+    ("run.duration_s=0.01", "run.duration_s", "more than camera.latency_s"),
+    ("phantom.organ_texture='phantoms/liver.obj'", "phantom.organ_texture", "an image file"),
+    ("expect.final_eror_px='< 0.5'", "expect.final_eror_px", "did you mean 'final_error_px'"),
     ("controller.desired_px=[10, 500]", "controller.desired_px", "a pixel inside the 320x240 image"),
 ])
 def test_bad_values_name_the_key_and_what_was_expected(override, key, expected):
@@ -69,7 +76,7 @@ def test_bad_values_name_the_key_and_what_was_expected(override, key, expected):
 def test_out_of_limit_start_and_unknown_camera_frame(make_sim):
     with pytest.raises(ScenarioError, match=r"robot.q0: expected values within the joint limits"):
         make_sim("laparoscope_centering", "robot.q0=[0, 0, 0.5, 0]")
-    with pytest.raises(ScenarioError, match=r"robot: .*no frame 'camera_45deg'.*camera_0deg, camera_30deg"):
+    with pytest.raises(ScenarioError, match=r"robot.camera_frame: .*no frame 'camera_45deg'.*camera_0deg, camera_30deg"):
         make_sim("laparoscope_centering", "robot.camera_frame='camera_45deg'")
 
 
@@ -106,6 +113,13 @@ def test_console_script_gives_no_traceback(tmp_path):
     assert out.returncode == 2
     assert "Traceback" not in out.stderr and out.stderr.strip().count("\n") == 0
     assert "camera.fx: expected a finite number > 0" in out.stderr
+
+
+@pytest.mark.parametrize("option", ["--metrics", "--record"])
+def test_output_paths_are_checked_before_the_run(capsys, option):
+    code = main(["run", "laparoscope_centering", option, "/nonexistent/dir/out"] + (["--no-record"] if option == "--metrics" else []))
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "expected a file in an existing folder" in err[0]
 
 
 def test_cli_lists_scenarios(capsys):

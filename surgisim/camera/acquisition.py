@@ -17,7 +17,6 @@ import numpy as np
 class Frame:
     """One acquired image and the ground truth at its exposure (truth is for metrics only)."""
 
-    index: int
     step: int              # physics step of the exposure
     image: np.ndarray      # (h, w, 3) uint8 RGB
     truth: dict
@@ -31,16 +30,15 @@ class Acquisition:
         self.noise_std = noise_std
         self.rng = rng
         self._queue: deque[Frame] = deque()
-        self._count = 0
 
     def expose(self, step: int, image: np.ndarray, truth: dict) -> None:
+        """Queue the image rendered at this physics step (RGB uint8), with noise added."""
         if self.noise_std > 0:
             cv2.setRNGSeed(int(self.rng.integers(2**31)))
             noise = np.empty(image.shape[:2], np.int16)
             cv2.randn(noise, 0.0, self.noise_std)
             image = cv2.add(image, cv2.merge([noise] * 3), dtype=cv2.CV_8U)
-        self._queue.append(Frame(self._count, step, image, truth))
-        self._count += 1
+        self._queue.append(Frame(step, image, truth))
 
     def delivered(self, step: int):
         """Frames whose latency has elapsed by this step, oldest first."""

@@ -35,6 +35,8 @@ class PointIBVS:
         self.calibration = calibration
 
     def interaction(self, s: np.ndarray) -> np.ndarray:
+        """2x6 pixel interaction matrix (camera twist [v; w] in the camera frame) at the chosen
+        feature, with the depth estimate and the calibration intrinsics."""
         p, K = self.params, self.calibration
         if p.interaction == "current":
             return interaction_pixel(s, p.depth_m, K)
@@ -47,7 +49,8 @@ class PointIBVS:
         if s is None:
             return np.zeros(len(q))
         e = s - self.params.desired_px
-        J = self.interaction(s) @ self.holder.twist_basis(q)
+        Jc, Jop = self.holder.jacobians(q)
+        J = self.interaction(s) @ Jc @ np.linalg.inv(Jop)  # L H: pixels per feasible twist
         W = np.zeros(4)
         if self.params.dof == 2:
             W[:2] = -self.params.gain * damped_pinv(J[:, :2]) @ e
@@ -56,4 +59,4 @@ class PointIBVS:
             # depth, so the solution does not favour the (numerically cheap) translation.
             S = np.diag([1.0, 1.0, 1.0, self.params.depth_m])
             W = -self.params.gain * S @ damped_pinv(J @ S) @ e
-        return self.holder.joint_rates(q, W)
+        return damped_pinv(Jop) @ W

@@ -36,7 +36,7 @@ class FulcrumHolder:
         if names != JOINTS:
             raise ValueError(f"{urdf}: expected joints {JOINTS}, found {names}")
         if not self.model.existFrame(camera_frame):
-            frames = [f.name for f in self.model.frames if f.name.startswith("camera")]
+            frames = [f.name for f in self.model.frames if f.name.startswith("camera") and f.type == pin.FrameType.BODY]
             raise ValueError(f"{urdf}: no frame {camera_frame!r} (camera frames: {', '.join(frames)})")
         self.camera_id = self.model.getFrameId(camera_frame)
         self.tip_id = self.model.getFrameId(TIP_FRAME)
@@ -45,35 +45,33 @@ class FulcrumHolder:
         self.upper = self.model.upperPositionLimit.copy()
         self.velocity_limit = self.model.velocityLimit.copy()
 
-    def _update(self, q: np.ndarray) -> None:
-        pin.computeJointJacobians(self.model, self.data, q)
-        pin.updateFramePlacements(self.model, self.data)
-
     def camera_pose(self, q: np.ndarray) -> np.ndarray:
         """wMc: 4x4 pose of the camera frame in the world."""
         pin.framesForwardKinematics(self.model, self.data, q)
         return self.wMt @ self.data.oMf[self.camera_id].homogeneous
 
-    def camera_jacobian(self, q: np.ndarray) -> np.ndarray:
-        """6x4 Jacobian: camera twist [v; w] in the camera frame per joint rate."""
-        self._update(q)
-        return pin.getFrameJacobian(self.model, self.data, self.camera_id, pin.LOCAL)
+    def jacobians(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(J_c, J_op) at q, from one Pinocchio pass.
 
-    def op_jacobian(self, q: np.ndarray) -> np.ndarray:
-        """J_op (4x4): feasible twist W = (w_x, w_y, w_z, v_z) of the tip frame per joint rate."""
-        self._update(q)
-        return pin.getFrameJacobian(self.model, self.data, self.tip_id, pin.LOCAL)[FEASIBLE_ROWS]
+        J_c (6x4): camera twist [v; w] in the camera frame per joint rate.
+        J_op (4x4): feasible twist W = (w_x, w_y, w_z, v_z) of the shaft-aligned tip frame per
+        joint rate. Within the URDF's +-60 degree limits its smallest singular value stays above
+        cos(60 deg) = 0.5.
+        """
+        pin.computeJointJacobians(self.model, self.data, q)
+        pin.updateFramePlacements(self.model, self.data)
+        Jc = pin.getFrameJacobian(self.model, self.data, self.camera_id, pin.LOCAL)
+        Jop = pin.getFrameJacobian(self.model, self.data, self.tip_id, pin.LOCAL)[FEASIBLE_ROWS]
+        return Jc, Jop
 
     def twist_basis(self, q: np.ndarray) -> np.ndarray:
         """H (6x4): camera twist [v; w] (camera frame) produced by a feasible twist W, v_c = H W."""
-        self._update(q)
-        Jc = pin.getFrameJacobian(self.model, self.data, self.camera_id, pin.LOCAL)
-        Jop = pin.getFrameJacobian(self.model, self.data, self.tip_id, pin.LOCAL)[FEASIBLE_ROWS]
+        Jc, Jop = self.jacobians(q)
         return Jc @ np.linalg.inv(Jop)
 
     def joint_rates(self, q: np.ndarray, W: np.ndarray) -> np.ndarray:
-        """q_dot = J_op^-1 W, damped near singularities (yaw at +-90 degrees)."""
-        return damped_pinv(self.op_jacobian(q)) @ W
+        """q_dot = J_op^-1 W, damped near singularities (a guard for models with wider limits)."""
+        return damped_pinv(self.jacobians(q)[1]) @ W
 
 
 def fulcrum_error(wP_trocar: np.ndarray, wP_shaft: np.ndarray, w_axis: np.ndarray) -> float:

@@ -58,12 +58,13 @@ class Recorder:
         self.rec = rr.RecordingStream("surgisim")
 
     def start(self, sim) -> None:
+        """Open the file and log what does not change: meshes, trocar, intrinsics, styles."""
         self.path.parent.mkdir(parents=True, exist_ok=True)
         rec, sc = self.rec, sim.scenario
         rec.save(str(self.path), default_blueprint=blueprint())
         rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
-        _log_mesh(rec, "world/organ", resolve(sc.phantom.organ_mesh), resolve(sc.phantom.organ_texture), sim.phantom.wMo)
-        _log_mesh(rec, "world/cavity", resolve(sc.phantom.cavity_mesh), resolve(sc.phantom.cavity_texture), sim.phantom.wMo)
+        _log_mesh(rec, "world/organ", resolve(sc.phantom.organ_mesh), resolve(sc.phantom.organ_texture), sim.wMo)
+        _log_mesh(rec, "world/cavity", resolve(sc.phantom.cavity_mesh), resolve(sc.phantom.cavity_texture), sim.wMo)
         rec.log("world/trocar", rr.Points3D([sim.wMt[:3, 3]], radii=0.004, colors=[90, 90, 110], labels="trocar"),
                 static=True)
         rec.log("world/laser/origin", rr.Points3D([sim.laser.origin], radii=0.003, colors=[0, 200, 0]), static=True)
@@ -83,6 +84,7 @@ class Recorder:
         rec.log("events", rr.TextLog(f"scenario {sc.name}: {sc.description}"), static=True)
 
     def frame(self, sim, frame, detection) -> None:
+        """Per processed frame, at its exposure time: camera pose, image, features, errors."""
         rec = self.rec
         t = frame.step * sim.dt
         rec.set_time(TIMELINE, duration=t)
@@ -109,17 +111,21 @@ class Recorder:
             rec.log("world/laser/ray", rr.LineStrips3D([[laser.origin, laser.spot.point]], radii=0.0004,
                                                        colors=[0, 255, 0]))
             rec.log("world/laser/spot", rr.Points3D([laser.spot.point], radii=0.0015, colors=[180, 255, 180]))
+        else:
+            rec.log("world/laser/ray", rr.Clear(recursive=False))
+            rec.log("world/laser/spot", rr.Clear(recursive=False))
         if detection.status != self._last_status:
             level = rr.TextLogLevel.INFO if detection.status == "found" else rr.TextLogLevel.WARN
             rec.log("events", rr.TextLog(f"spot {detection.status}", level=level))
             self._last_status = detection.status
 
     def state(self, sim) -> None:
+        """Per control step: joints (rad, m), joint rates, fulcrum error, the scope's shaft."""
         rec = self.rec
         rec.set_time(TIMELINE, duration=sim.t)
         rec.log("plots/joints/q", rr.Scalars(sim.q))
         rec.log("plots/joints/qdot", rr.Scalars(sim.qdot))
-        rec.log("plots/fulcrum_error", rr.Scalars(sim.fulcrum_error()))
+        rec.log("plots/fulcrum_error", rr.Scalars(sim.fulcrum_now))
         tip, R = sim.scene.link_frame(sim.robot, sim.shaft_link)
         rec.log("world/scope", rr.LineStrips3D([[tip - 0.25 * R[:, 2], tip]], radii=0.005, colors=[180, 180, 190]))
 

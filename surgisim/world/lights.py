@@ -1,7 +1,8 @@
 """Light sources seen by the camera: a laser pointer's spot, specular-like distractors.
 
 The laser is a ray from a fixed origin toward an aim point (world frame, metres). Its spot is
-where the ray first hits a collidable body (the organ), found by ray cast, and is drawn as a
+where the ray first hits a collidable body (the organ, or the cavity wall around it), found by
+ray cast, and is drawn as a
 flat bright disc on the tangent plane there, lifted just enough (ray casts under its rim) that
 the curved tissue does not hide part of it. The spot's ground truth is that disc's centre, which
 lies within the lift (a fraction of a millimetre) of the surface point. Distractors are bright shapes that a plain threshold would pick
@@ -44,11 +45,9 @@ def clearing_lift(scene: Scene, wMs: np.ndarray, radius: float, samples: int = 1
 
 @dataclass(frozen=True)
 class LaserSpot:
-    """The drawn spot: centre (world, m), surface normal at the hit, surface hit point."""
+    """The drawn spot's centre in the world (m): the spot's ground truth."""
 
     point: np.ndarray
-    normal: np.ndarray
-    surface_point: np.ndarray
 
 
 class LaserPointer:
@@ -65,6 +64,8 @@ class LaserPointer:
     def aim_at(self, aim) -> None:
         """Point the laser at a world point (it is re-cast at the next update)."""
         d = np.asarray(aim, dtype=float) - self.origin
+        if not np.linalg.norm(d) > 0:
+            raise ValueError("the laser's aim point must differ from its origin")
         self.direction = d / np.linalg.norm(d)
 
     def update(self) -> LaserSpot | None:
@@ -77,7 +78,7 @@ class LaserPointer:
             point, normal = hit
             lift = clearing_lift(self.scene, surface_frame(point, normal, self.direction, 0.0), self.radius)
             wMs = surface_frame(point, normal, self.direction, lift)
-            self.spot = LaserSpot(wMs[:3, 3], normal, point)
+            self.spot = LaserSpot(wMs[:3, 3])
             self.scene.set_pose(self.body, wMs)
         return self.spot
 

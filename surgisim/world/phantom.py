@@ -1,16 +1,15 @@
 """The abdominal phantom: a textured organ mesh lying in a cavity (phantoms/).
 
 The organ and cavity meshes are Wavefront OBJ files with texture coordinates, made by
-phantoms/make_phantom.py. Phantom frame o: metres, z up, the organ's base on z = 0. The organ is
-static here; its pose wMo is where physiological motion will act.
+phantoms/make_phantom.py. Phantom frame o: metres, z up, the organ's base on z = 0. The world
+(world/scene.py) loads them; this module reads them back for recordings. The organ is static
+here; its pose wMo is where physiological motion will act.
 """
 from dataclasses import dataclass
 from pathlib import Path
 
 import cv2
 import numpy as np
-
-from surgisim.world.scene import Scene
 
 
 @dataclass(frozen=True)
@@ -36,19 +35,3 @@ def load_obj(obj: Path, texture: Path) -> Mesh:
             f.append([int(x.split("/")[0]) - 1 for x in rest.split()])
     rgb = cv2.cvtColor(cv2.imread(str(texture)), cv2.COLOR_BGR2RGB)
     return Mesh(np.array(v), np.array(f), np.array(vt), rgb)
-
-
-@dataclass
-class Phantom:
-    """Organ and cavity bodies in a scene, and the organ's pose in the world."""
-
-    organ_body: int
-    cavity_body: int
-    wMo: np.ndarray
-
-
-def load_phantom(scene: Scene, organ: tuple[Path, Path], cavity: tuple[Path, Path], wMo: np.ndarray) -> Phantom:
-    """Load organ (ray-castable: the laser lands on it) and cavity, both posed by wMo."""
-    organ_body = scene.load_textured_mesh(*organ, wMo, collide=True)
-    cavity_body = scene.load_textured_mesh(*cavity, wMo, collide=True)
-    return Phantom(organ_body, cavity_body, wMo)

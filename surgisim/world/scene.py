@@ -8,6 +8,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+import pinocchio as pin
 
 from surgisim.quiet import quiet_c_output
 
@@ -26,16 +27,9 @@ class Lighting:
 
 
 def _quaternion(R: np.ndarray) -> list:
-    """PyBullet quaternion (x, y, z, w) of a rotation matrix."""
-    m = R
-    w = np.sqrt(max(0.0, 1.0 + m[0, 0] + m[1, 1] + m[2, 2])) / 2.0
-    x = np.sqrt(max(0.0, 1.0 + m[0, 0] - m[1, 1] - m[2, 2])) / 2.0
-    y = np.sqrt(max(0.0, 1.0 - m[0, 0] + m[1, 1] - m[2, 2])) / 2.0
-    z = np.sqrt(max(0.0, 1.0 - m[0, 0] - m[1, 1] + m[2, 2])) / 2.0
-    x = np.copysign(x, m[2, 1] - m[1, 2])
-    y = np.copysign(y, m[0, 2] - m[2, 0])
-    z = np.copysign(z, m[1, 0] - m[0, 1])
-    return [x, y, z, w]
+    """PyBullet quaternion (x, y, z, w) of a rotation matrix (Pinocchio's conversion is exact
+    near 180 degrees, where sqrt(1 + trace) is not)."""
+    return pin.Quaternion(R).coeffs().tolist()
 
 
 class Scene:
@@ -50,10 +44,16 @@ class Scene:
 
     # --- bodies -----------------------------------------------------------------------------
     def load_robot(self, urdf: Path, wMt: np.ndarray) -> tuple[int, dict]:
-        """Load a fixed-base URDF with its root at wMt; returns (body id, {link name: index})."""
-        with quiet_c_output():
-            body = self.client.loadURDF(str(urdf), basePosition=wMt[:3, 3].tolist(),
-                                        baseOrientation=_quaternion(wMt[:3, :3]), useFixedBase=True)
+        """Load a fixed-base URDF with its root at wMt; returns (body id, {link name: index}).
+
+        Link index j is also the index of the joint that moves link j (URDF order).
+        """
+        try:
+            with quiet_c_output():
+                body = self.client.loadURDF(str(urdf), basePosition=wMt[:3, 3].tolist(),
+                                            baseOrientation=_quaternion(wMt[:3, :3]), useFixedBase=True)
+        except pb.error:
+            raise ValueError(f"PyBullet could not load the URDF {urdf}") from None
         links = {self.client.getJointInfo(body, j)[12].decode(): j for j in range(self.client.getNumJoints(body))}
         return body, links
 
@@ -96,9 +96,11 @@ class Scene:
         return c.createMultiBody(0.0, -1, visual, [0, 0, -10])
 
     def set_pose(self, body: int, wMb: np.ndarray) -> None:
+        """Place a body's base frame at wMb (world, metres)."""
         self.client.resetBasePositionAndOrientation(body, wMb[:3, 3].tolist(), _quaternion(wMb[:3, :3]))
 
     def set_joints(self, body: int, q: np.ndarray) -> None:
+        """Reset the first len(q) joints (URDF order; rad or m) without dynamics."""
         for j, qj in enumerate(q):
             self.client.resetJointState(body, j, float(qj))
 

@@ -1,0 +1,15 @@
+"""make bench's output: every key, one entry per scenario (no timing thresholds here)."""
+import json
+
+from surgisim.bench import benchmark, write_results
+
+
+def test_bench_writes_every_key(tmp_path):
+    result = benchmark("laparoscope_centering", duration=0.5)
+    write_results([result], tmp_path / "bench.json")
+    written = json.loads((tmp_path / "bench.json").read_text())
+    entry = written["results"][0]
+    assert entry["scenario"] == "laparoscope_centering"
+    for key in ("render_only_ms_per_frame", "loop_ms_per_frame", "overhead_ratio", "realtime_factor"):
+        assert entry[key] > 0
+    assert written["machine"]["cpus"] >= 1
