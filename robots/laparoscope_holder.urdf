@@ -61,11 +61,11 @@
     <limit lower="0.02" upper="0.25" effort="50" velocity="0.05"/>
   </joint>
 
-  <link name="scope_tip">
+  <link name="tip">
     <inertial><mass value="0.01"/><inertia ixx="1e-6" iyy="1e-6" izz="1e-6" ixy="0" ixz="0" iyz="0"/></inertial>
   </link>
   <joint name="roll" type="revolute">
-    <parent link="shaft"/><child link="scope_tip"/>
+    <parent link="shaft"/><child link="tip"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
     <axis xyz="0 0 1"/>
     <limit lower="-3.1416" upper="3.1416" effort="10" velocity="1.5"/>
@@ -75,7 +75,7 @@
     <inertial><mass value="0.001"/><inertia ixx="1e-8" iyy="1e-8" izz="1e-8" ixy="0" ixz="0" iyz="0"/></inertial>
   </link>
   <joint name="camera_0deg_mount" type="fixed">
-    <parent link="scope_tip"/><child link="camera_0deg"/>
+    <parent link="tip"/><child link="camera_0deg"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
   </joint>
 
@@ -83,7 +83,7 @@
     <inertial><mass value="0.001"/><inertia ixx="1e-8" iyy="1e-8" izz="1e-8" ixy="0" ixz="0" iyz="0"/></inertial>
   </link>
   <joint name="camera_30deg_mount" type="fixed">
-    <parent link="scope_tip"/><child link="camera_30deg"/>
+    <parent link="tip"/><child link="camera_30deg"/>
     <origin xyz="0 0 0" rpy="0.5235987755982988 0 0"/>
   </joint>
 </robot>

@@ -14,13 +14,13 @@ from pathlib import Path
 import numpy as np
 
 from surgisim import scenario as scenario_mod
-from surgisim.runner import Simulation
+from surgisim.tasks import make_simulation
 
 
 def benchmark(name: str, duration: float | None = None) -> dict:
     """Loop and render-alone cost of one scenario (its own duration unless given, seconds)."""
     sc = scenario_mod.load(name)
-    sim = Simulation(sc)
+    sim = make_simulation(sc)
     metrics = sim.run(duration)
     frames = metrics["frames"]
     loop_ms = 1e3 * metrics["wall_time_s"] / frames

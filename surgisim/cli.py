@@ -15,7 +15,7 @@ import sys
 from pathlib import Path
 
 from surgisim import ROOT, scenario as scenario_mod
-from surgisim.scenario import ScenarioError
+from surgisim.errors import ScenarioError
 
 
 def _progress(stream):
@@ -53,8 +53,7 @@ def cmd_list(_args) -> int:
 
 
 def cmd_run(args) -> int:
-    from surgisim.runner import Simulation
-    from surgisim.viz.recording import Recorder
+    from surgisim.tasks import make_recorder, make_simulation
 
     overrides = list(args.set or [])
     if args.seed is not None:
@@ -66,8 +65,8 @@ def cmd_run(args) -> int:
     for option, path in (("--metrics", args.metrics), ("--record", args.record)):
         if path and not Path(path).parent.is_dir():
             raise ScenarioError(f"{option} {path}: expected a file in an existing folder")
-    recorder = Recorder(record, sc.run.record_image_hz) if record else None
-    sim = Simulation(sc, recorder=recorder)
+    recorder = make_recorder(sc, record) if record else None
+    sim = make_simulation(sc, recorder=recorder)
     print(f"{sc.name}: {sc.description}", file=sys.stderr)
     try:
         metrics = sim.run(progress=_progress(sys.stderr) if sys.stderr.isatty() or args.progress else None)

@@ -6,10 +6,14 @@ import numpy as np
 
 SETTLE_PX = 1.0
 
-#: Every metric a run reports (the keys [expect] may name), in the order they are printed.
-METRICS = ("initial_error_px", "final_error_px", "final_measured_error_px", "settling_time_s",
-           "max_overshoot_ratio", "detection_error_max_px", "fulcrum_error_max_m", "features_lost_frames",
-           "rejected_commands", "frames", "sim_time_s", "wall_time_s", "realtime_factor")
+#: Every run reports these.
+COMMON = ("fulcrum_error_max_m", "features_lost_frames", "rejected_commands", "frames", "sim_time_s",
+          "wall_time_s", "realtime_factor")
+#: Per task, the metrics a run reports (the keys [expect] may name), in the order they are printed.
+CENTERING = ("initial_error_px", "final_error_px", "final_measured_error_px", "settling_time_s",
+             "max_overshoot_ratio", "detection_error_max_px") + COMMON
+KRUPA = ("retrieval_time_s", "final_error_px", "depth_error_mm", "final_depth_mm", "final_depth_error_mm",
+         "jw_relative_error", "jw_stable", "detection_precision", "detection_recall", "final_stage") + COMMON
 
 
 def settling_time(t: np.ndarray, err: np.ndarray, band: float = SETTLE_PX) -> float | None:

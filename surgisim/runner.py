@@ -1,15 +1,17 @@
-"""The multi-rate simulation loop: physics, camera, vision, control, and the run's metrics.
+"""The multi-rate simulation loop shared by every task, and the run's common metrics.
 
 Every physics step n (time n dt):
-  1. on camera steps, the laser is re-cast and a frame is exposed (rendered from the camera link's
-     pose in PyBullet) and queued with its acquisition latency;
-  2. frames whose latency has elapsed reach vision, whose result is the controller's measurement;
-  3. on control steps, the controller turns the latest measurement and the joint encoders into a
+  1. on camera steps, the task prepares the lights and a frame is exposed (rendered from the
+     camera's pose in PyBullet) and queued with its acquisition latency;
+  2. frames whose latency has elapsed reach the task's vision, whose result is the controller's
+     measurement;
+  3. on control steps, the task's controller turns the measurement and the joint encoders into a
      joint-rate command, which acts after the compute delay (seed 004, "typical dynamic visual
      loop");
   4. joints integrate the active command within their velocity and position limits, PyBullet's
      robot is posed, and the fulcrum error is measured on PyBullet's shaft link.
-Ground truth (true spot, camera pose) goes to the history for metrics, never to the controller.
+Ground truth goes to the history for metrics, never to the controller. A task (surgisim/tasks/)
+subclasses Loop with its scene content, camera pose, vision, control and metrics.
 """
 import contextlib
 import math
@@ -19,16 +21,16 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from surgisim import metrics as m
 from surgisim.camera.acquisition import Acquisition, Frame
 from surgisim.camera.model import Intrinsics, column_major, gl_projection, gl_view
-from surgisim.control.ibvs import PointIBVS, PointServoParams
+from surgisim.errors import ScenarioError
+from surgisim.fields import resolve
 from surgisim.kinematics.joints import integrate, saturate
 from surgisim.kinematics.rcm import SHAFT_LINK, FulcrumHolder, fulcrum_error
 from surgisim.linalg import homogeneous, rpy_matrix
-from surgisim.scenario import Scenario, ScenarioError, resolve
-from surgisim.vision.spots import SpotDetectorParams, detect_spot
-from surgisim.world.lights import LaserPointer, add_specular_highlight
+from surgisim.scenario import Scenario
+from surgisim.sections import TASKS
+from surgisim.world.lights import Flasher, add_bright_patch, add_specular_highlight
 from surgisim.world.scene import Lighting, Scene
 
 
@@ -37,8 +39,6 @@ class History:
     """Per processed frame (times are exposure times, s) and per control step (times after it)."""
 
     frame_t: list = field(default_factory=list)
-    measured_px: list = field(default_factory=list)   # (u, v) or (nan, nan) when lost
-    true_px: list = field(default_factory=list)       # (u, v) or (nan, nan) when not in view (truth)
     wMc: list = field(default_factory=list)           # camera pose at the exposure (truth)
     control_t: list = field(default_factory=list)
     q: list = field(default_factory=list)
@@ -46,7 +46,7 @@ class History:
 
 
 @contextlib.contextmanager
-def _loading(source: str, key: str):
+def loading(source: str, key: str):
     """Turn a file that exists but does not load (bad URDF, bad mesh) into a one-line error.
 
     Scene and FulcrumHolder raise ValueError; Pinocchio's URDF parser raises ValueError or
@@ -59,76 +59,93 @@ def _loading(source: str, key: str):
         raise ScenarioError(f"{source}: {key}: {first_line}") from None
 
 
-def _finite_or_none(value):
-    return None if isinstance(value, float) and not math.isfinite(value) else value
+def finite_or_none(metrics: dict) -> dict:
+    """JSON-safe metrics: NaN and infinities become None."""
+    return {k: None if isinstance(v, float) and not math.isfinite(v) else v for k, v in metrics.items()}
 
 
-def _steps(period: float, dt: float) -> int:
+def steps(period: float, dt: float) -> int:
     return int(round(period / dt))
 
 
-class Simulation:
-    """One scenario's world, robot, camera and controller, stepped at the physics rate."""
+class Loop:
+    """A world (phantom, distractors, one fulcrum holder), a camera, stepped at the physics rate.
 
-    def __init__(self, scenario: Scenario, recorder=None):
+    holder_key names the scenario table of the actuated holder ("robot", "instrument");
+    tool_frame the URDF link its kinematics are about (the camera, the instrument tip), chosen by
+    the scenario key frame_key.
+    """
+
+    def __init__(self, scenario: Scenario, holder_key: str, tool_frame: str, frame_key: str, recorder=None):
         sc = self.scenario = scenario
         self.dt = sc.run.physics_dt_s
         self.scene = Scene()
         ph = sc.phantom
         self.wMo = homogeneous(rpy_matrix([0.0, 0.0, math.radians(ph.yaw_deg)]), ph.position_m)
-        with _loading(sc.source, "phantom.organ_mesh"):
+        with loading(sc.source, "phantom.organ_mesh"):
             self.organ_body = self.scene.load_textured_mesh(resolve(ph.organ_mesh), resolve(ph.organ_texture),
                                                             self.wMo, collide=True)
-        with _loading(sc.source, "phantom.cavity_mesh"):
+        with loading(sc.source, "phantom.cavity_mesh"):
             self.scene.load_textured_mesh(resolve(ph.cavity_mesh), resolve(ph.cavity_texture), self.wMo, collide=True)
-        self.wMt = homogeneous(rpy_matrix(np.radians(sc.robot.trocar_rpy_deg)), sc.robot.trocar_xyz)
-        urdf = resolve(sc.robot.urdf)
-        with _loading(sc.source, "robot.urdf"):
-            self.robot, links = self.scene.load_robot(urdf, self.wMt)
-        with _loading(sc.source, "robot.camera_frame"):
-            self.holder = FulcrumHolder(urdf, sc.robot.camera_frame, self.wMt)
-        self.camera_link, self.shaft_link = links[sc.robot.camera_frame], links[SHAFT_LINK]
-        q0 = np.array(sc.robot.q0)
+        self._add_distractors()
+
+        cfg = getattr(sc, holder_key)
+        self.wMt = homogeneous(rpy_matrix(np.radians(cfg.trocar_rpy_deg)), cfg.trocar_xyz)
+        urdf = resolve(cfg.urdf)
+        with loading(sc.source, f"{holder_key}.urdf"):
+            self.robot, self.links = self.scene.load_robot(urdf, self.wMt)
+        if tool_frame not in self.links:
+            raise ScenarioError(f"{sc.source}: {frame_key}: no link {tool_frame!r} in {urdf.name} "
+                                f"(links: {', '.join(self.links)})")
+        with loading(sc.source, f"{holder_key}.urdf"):
+            self.holder = FulcrumHolder(urdf, tool_frame, self.wMt)
+        self.shaft_link = self.links[SHAFT_LINK]
+        q0 = np.array(cfg.q0)
         if np.any(q0 < self.holder.lower) or np.any(q0 > self.holder.upper):
-            raise ScenarioError(f"{sc.source}: robot.q0: expected values within the joint limits "
+            raise ScenarioError(f"{sc.source}: {holder_key}.q0: expected values within the joint limits "
                                 f"{np.round(self.holder.lower, 4).tolist()} .. {np.round(self.holder.upper, 4).tolist()}, "
-                                f"got {list(sc.robot.q0)}")
-        self.laser = LaserPointer(self.scene, sc.laser.origin_m, sc.laser.aim_m, sc.laser.spot_radius_m)
-        for x, y, heading_deg in sc.phantom.highlights:
-            if add_specular_highlight(self.scene, x, y, math.radians(heading_deg), sc.phantom.highlight_size_m) is None:
-                raise ScenarioError(f"{sc.source}: phantom.highlights: expected points above the phantom, "
-                                    f"got [{x:g}, {y:g}]")
+                                f"got {list(cfg.q0)}")
 
         c = sc.camera
         self.intrinsics = Intrinsics(c.fx, c.fy, c.cx, c.cy, c.width, c.height)
         self.projection = column_major(gl_projection(self.intrinsics, c.near_m, c.far_m))
         self.lighting = Lighting()
-        calibration = (Intrinsics(*sc.controller.intrinsics, c.width, c.height)
-                       if sc.controller.intrinsics else self.intrinsics)
-        self.desired_px = np.array(sc.controller.desired_px or (calibration.cx, calibration.cy))
-        ctl = sc.controller
-        self.controller = PointIBVS(PointServoParams(ctl.gain, ctl.dof, ctl.interaction, ctl.depth_m,
-                                                     self.desired_px), self.holder, calibration)
-        self.detector = SpotDetectorParams(sc.vision.threshold, sc.vision.min_area_px, sc.vision.max_area_px,
-                                           sc.vision.max_elongation)
-        self.acquisition = Acquisition(_steps(c.latency_s, self.dt), c.noise_std, np.random.default_rng(sc.run.seed))
-        self.camera_every = _steps(1.0 / c.rate_hz, self.dt)
-        self.control_every = _steps(1.0 / ctl.rate_hz, self.dt)
-        self.compute_delay = _steps(ctl.compute_delay_s, self.dt)
+        self.rng = np.random.default_rng(sc.run.seed)
+        self.acquisition = Acquisition(steps(c.latency_s, self.dt), c.noise_std, self.rng)
+        self.camera_every = steps(1.0 / c.rate_hz, self.dt)
+        self.exposure_s = sc.lights.exposure_s if "lights" in sc.sections else 0.0
+        self.control_every = steps(1.0 / sc.controller.rate_hz, self.dt)
+        self.compute_delay = steps(sc.controller.compute_delay_s, self.dt)
 
         self.recorder = recorder
         self.n = 0
+        self.frames_exposed = 0
         self.q = q0
         self.qdot_cmd = np.zeros(4)
         self.qdot = np.zeros(4)
-        self.measurement: np.ndarray | None = None
         self._commands: deque = deque()
         self.history = History()
         self.rejected_commands = 0
         self.scene.set_joints(self.robot, self.q)
         self.fulcrum_now = self.fulcrum_max = self.fulcrum_error()
-        if recorder is not None:
-            recorder.start(self)
+
+    def _add_distractors(self) -> None:
+        sc = self.scenario
+        for x, y, heading_deg in sc.phantom.highlights:
+            if add_specular_highlight(self.scene, x, y, math.radians(heading_deg), sc.phantom.highlight_size_m) is None:
+                raise ScenarioError(f"{sc.source}: phantom.highlights: expected points above the phantom, "
+                                    f"got [{x:g}, {y:g}]")
+        for x, y, radius in sc.phantom.bright_patches:
+            if add_bright_patch(self.scene, x, y, radius) is None:
+                raise ScenarioError(f"{sc.source}: phantom.bright_patches: expected points above the phantom, "
+                                    f"got [{x:g}, {y:g}]")
+        self.flashers = []
+        for x, y, hz in sc.phantom.flashers:
+            flasher = Flasher.on_surface(self.scene, x, y, hz)
+            if flasher is None:
+                raise ScenarioError(f"{sc.source}: phantom.flashers: expected points above the phantom, "
+                                    f"got [{x:g}, {y:g}]")
+            self.flashers.append(flasher)
 
     @property
     def t(self) -> float:
@@ -137,51 +154,68 @@ class Simulation:
     def close(self) -> None:
         self.scene.close()
 
-    # --- ground truth -------------------------------------------------------------------------
+    # --- what a task provides -----------------------------------------------------------------
     def camera_pose(self) -> np.ndarray:
-        """wMc of the camera link as PyBullet has it (truth)."""
-        return homogeneous(*self.scene.link_frame(self.robot, self.camera_link)[::-1])
+        """wMc of the camera that takes the frames (truth)."""
+        raise NotImplementedError
 
+    def prepare_exposure(self, wMc: np.ndarray) -> dict:
+        """Set the lights for the exposure starting now; returns the ground truth to keep."""
+        raise NotImplementedError
+
+    def process(self, frame: Frame) -> None:
+        """Vision on a delivered frame: update the measurement the controller reads."""
+        raise NotImplementedError
+
+    def command(self) -> np.ndarray:
+        """Joint rates from the latest measurement and the encoders (self.q)."""
+        raise NotImplementedError
+
+    def task_metrics(self) -> dict:
+        raise NotImplementedError
+
+    # --- shared ---------------------------------------------------------------------------------
     def fulcrum_error(self) -> float:
         p, R = self.scene.link_frame(self.robot, self.shaft_link)
         return fulcrum_error(self.wMt[:3, 3], p, R[:, 2])
 
-    def true_spot_px(self, wMc: np.ndarray) -> np.ndarray:
-        """Projection of the true spot by the true camera; nan when absent or out of view."""
-        spot = self.laser.spot
-        if spot is not None:
-            cP = (np.linalg.inv(wMc) @ np.append(spot.point, 1.0))[:3]
+    def link_pose(self, link: str) -> np.ndarray:
+        """World pose of a robot link, as PyBullet has it (truth)."""
+        p, R = self.scene.link_frame(self.robot, self.links[link])
+        return homogeneous(R, p)
+
+    def render(self, wMc: np.ndarray) -> np.ndarray:
+        """The camera's RGB image from pose wMc; the light sits at the camera (the scope's tip)."""
+        c = self.intrinsics
+        return self.scene.render(column_major(gl_view(wMc)), self.projection, c.width, c.height,
+                                 -wMc[:3, 2], self.lighting)
+
+    def project_truth(self, wMc: np.ndarray, wP: np.ndarray | None) -> np.ndarray:
+        """Pixel of a world point seen by the true camera; nan when absent, behind or out of view."""
+        if wP is not None:
+            cP = (np.linalg.inv(wMc) @ np.append(wP, 1.0))[:3]
             if cP[2] > 0:
                 uv = self.intrinsics.project(cP)
                 if self.intrinsics.contains(uv):
                     return uv
         return np.full(2, np.nan)
 
-    # --- the loop -----------------------------------------------------------------------------
-    def render(self, wMc: np.ndarray) -> np.ndarray:
-        """The camera's RGB image from pose wMc; the light sits at the scope tip."""
-        c = self.intrinsics
-        return self.scene.render(column_major(gl_view(wMc)), self.projection, c.width, c.height,
-                                 -wMc[:3, 2], self.lighting)
-
     def _expose(self) -> None:
-        self.laser.update()
         wMc = self.camera_pose()
-        self.acquisition.expose(self.n, self.render(wMc), {"wMc": wMc, "spot_px": self.true_spot_px(wMc)})
+        for flasher in self.flashers:
+            flasher.expose(self.t, self.t + self.exposure_s)
+        truth = self.prepare_exposure(wMc)
+        truth["wMc"] = wMc
+        self.acquisition.expose(self.n, self.render(wMc), truth)
+        self.frames_exposed += 1
 
-    def _process(self, frame: Frame) -> None:
-        det = detect_spot(frame.image, self.detector)
-        self.measurement = det.spot.uv if det.spot is not None else None
-        h = self.history
-        h.frame_t.append(frame.step * self.dt)
-        h.measured_px.append(self.measurement if self.measurement is not None else np.full(2, np.nan))
-        h.true_px.append(frame.truth["spot_px"])
-        h.wMc.append(frame.truth["wMc"])
-        if self.recorder is not None:
-            self.recorder.frame(self, frame, det)
+    def _deliver(self, frame: Frame) -> None:
+        self.history.frame_t.append(frame.step * self.dt)
+        self.history.wMc.append(frame.truth["wMc"])
+        self.process(frame)
 
     def _control(self) -> None:
-        qdot = self.controller.command(self.measurement, self.q.copy())
+        qdot = self.command()
         if not np.all(np.isfinite(qdot)):  # never let a NaN reach a joint
             qdot = np.zeros_like(qdot)
             self.rejected_commands += 1
@@ -192,7 +226,7 @@ class Simulation:
         if self.n % self.camera_every == 0:
             self._expose()
         for frame in self.acquisition.delivered(self.n):
-            self._process(frame)
+            self._deliver(frame)
         if self.n % self.control_every == 0:
             self._control()
         while self._commands and self._commands[0][0] <= self.n:
@@ -212,40 +246,19 @@ class Simulation:
 
     def run(self, duration: float | None = None, progress=None) -> dict:
         """Step for duration seconds (the scenario's by default); returns the metrics."""
-        steps = _steps(duration if duration is not None else self.scenario.run.duration_s, self.dt)
+        n_steps = steps(duration if duration is not None else self.scenario.run.duration_s, self.dt)
         start = time.perf_counter()
-        for i in range(steps):
+        for i in range(n_steps):
             self.step()
             if progress is not None:
-                progress((i + 1) / steps)
-        wall = time.perf_counter() - start
-        return self.metrics(wall)
+                progress((i + 1) / n_steps)
+        return self.metrics(time.perf_counter() - start)
 
     def metrics(self, wall_time_s: float) -> dict:
-        """The run's metrics (metrics.METRICS), from ground truth; None where undefined (no frame
-        processed yet; overshoot once the spot left the view)."""
-        h = self.history
+        """The task's metrics (sections.TASKS[task].metrics), None where undefined."""
         sim_time = self.t
-        out = dict.fromkeys(m.METRICS)
-        out.update(fulcrum_error_max_m=self.fulcrum_max, rejected_commands=self.rejected_commands,
-                   frames=len(h.frame_t), sim_time_s=sim_time, wall_time_s=wall_time_s,
-                   realtime_factor=sim_time / wall_time_s if wall_time_s > 0 else None)
-        if not h.frame_t:
-            return out
-        t = np.array(h.frame_t)
-        e_true = np.array(h.true_px) - self.desired_px
-        e_meas = np.array(h.measured_px) - self.desired_px
-        err = np.linalg.norm(e_true, axis=1)
-        found = ~np.isnan(e_meas[:, 0])
-        in_view = ~np.isnan(err)
-        detection_error = np.linalg.norm(np.array(h.measured_px) - np.array(h.true_px), axis=1)[found & in_view]
-        out.update(
-            initial_error_px=float(err[0]),
-            final_error_px=float(err[-1]),
-            final_measured_error_px=float(np.linalg.norm(e_meas[-1])),
-            settling_time_s=m.settling_time(t, err),
-            max_overshoot_ratio=m.max_overshoot_ratio(e_true) if in_view.all() else None,
-            detection_error_max_px=float(detection_error.max()) if len(detection_error) else None,
-            features_lost_frames=int((~found).sum()),
-        )
-        return {k: _finite_or_none(v) for k, v in out.items()}
+        out = {"fulcrum_error_max_m": self.fulcrum_max, "rejected_commands": self.rejected_commands,
+               "frames": len(self.history.frame_t), "sim_time_s": sim_time, "wall_time_s": wall_time_s,
+               "realtime_factor": sim_time / wall_time_s if wall_time_s > 0 else None}
+        out.update(self.task_metrics())
+        return finite_or_none({k: out.get(k) for k in TASKS[self.scenario.task].metrics})

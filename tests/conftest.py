@@ -1,8 +1,8 @@
 import numpy as np
 import pytest
 
-from surgisim.runner import Simulation
 from surgisim.scenario import load
+from surgisim.tasks import make_simulation
 
 
 @pytest.fixture
@@ -11,7 +11,7 @@ def make_sim():
     sims = []
 
     def build(name="laparoscope_centering", *overrides, recorder=None):
-        sim = Simulation(load(name, tuple(overrides)), recorder=recorder)
+        sim = make_simulation(load(name, tuple(overrides)), recorder=recorder)
         sims.append(sim)
         return sim
 
@@ -22,4 +22,4 @@ def make_sim():
 
 def true_error(sim) -> np.ndarray:
     """|true spot pixel - desired| per processed frame (ground truth, for assertions)."""
-    return np.linalg.norm(np.array(sim.history.true_px) - sim.desired_px, axis=1)
+    return np.linalg.norm(np.array(sim.true_px) - sim.desired_px, axis=1)

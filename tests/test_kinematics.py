@@ -32,7 +32,7 @@ def test_pinocchio_and_pybullet_give_the_same_camera_pose(camera, trocar):
         q = rng.uniform(holder.lower, holder.upper)
         scene.set_joints(body, q)
         p, R = scene.link_frame(body, links[camera])
-        wMc = holder.camera_pose(q)
+        wMc = holder.tool_pose(q)
         worst_p = max(worst_p, np.linalg.norm(p - wMc[:3, 3]))
         worst_r = max(worst_r, rotation_angle(R.T @ wMc[:3, :3]))
     scene.close()
@@ -43,7 +43,7 @@ def test_oblique_camera_looks_30_degrees_off_the_shaft():
     holder0 = FulcrumHolder(URDF, "camera_0deg", wMt)
     holder30 = FulcrumHolder(URDF, "camera_30deg", wMt)
     q = np.array([0.2, -0.1, 0.08, 0.4])
-    z0, z30 = holder0.camera_pose(q)[:3, 2], holder30.camera_pose(q)[:3, 2]
+    z0, z30 = holder0.tool_pose(q)[:3, 2], holder30.tool_pose(q)[:3, 2]
     assert np.degrees(np.arccos(z0 @ z30)) == pytest.approx(30.0, abs=1e-9)
 
 

@@ -3,19 +3,19 @@ import collections
 
 import rerun.chunk as rc
 
-from surgisim.viz.recording import Recorder
+from surgisim.viz.centering import CenteringRecorder
 
 
 def test_a_10_s_recording_has_scene_images_and_plots_and_stays_under_30_mb(tmp_path, make_sim):
     path = tmp_path / "run.rrd"
-    recorder = Recorder(path, image_hz=25.0)
+    recorder = CenteringRecorder(path, image_hz=25.0)
     sim = make_sim("laparoscope_centering", recorder=recorder)
     sim.run(10.0)
     recorder.close()
     rows = collections.Counter()
     for chunk in rc.RrdReader(str(path)).stream().to_chunks():
         rows[chunk.entity_path] += chunk.num_rows
-    for entity in ("/world/organ", "/world/cavity", "/world/trocar", "/world/scope", "/world/camera",
+    for entity in ("/world/organ", "/world/cavity", "/world/trocar", "/world/shaft", "/world/camera",
                    "/world/camera/image", "/world/camera/image/detected", "/world/camera/image/desired",
                    "/world/laser/ray", "/world/laser/spot", "/plots/feature_error/measured",
                    "/plots/joints/q", "/plots/joints/qdot", "/plots/fulcrum_error"):

@@ -76,7 +76,7 @@ def test_bad_values_name_the_key_and_what_was_expected(override, key, expected):
 def test_out_of_limit_start_and_unknown_camera_frame(make_sim):
     with pytest.raises(ScenarioError, match=r"robot.q0: expected values within the joint limits"):
         make_sim("laparoscope_centering", "robot.q0=[0, 0, 0.5, 0]")
-    with pytest.raises(ScenarioError, match=r"robot.camera_frame: .*no frame 'camera_45deg'.*camera_0deg, camera_30deg"):
+    with pytest.raises(ScenarioError, match=r"robot.camera_frame: no link 'camera_45deg'.*camera_0deg, camera_30deg"):
         make_sim("laparoscope_centering", "robot.camera_frame='camera_45deg'")
 
 

@@ -7,7 +7,8 @@ velocity fixed by the constraint, v_x = d w_y and v_y = -d w_x for the insertion
 (Krupa 2003; seed 003 "Kinematics in laparoscopic surgery": W_op = J_op(q, d) q_dot and
 q_dot* = J_op^-1 W_op*).
 
-Frames: w world, t trocar (the URDF root, placed in the world by wMt), c camera, tip scope tip.
+Frames: w world, t trocar (the URDF root, placed in the world by wMt), tip the shaft's end after
+roll, and a tool frame fixed to it (a camera c, or the instrument tip itself).
 Twists are [v; w] in the local frame (Pinocchio's LOCAL), metres, radians, seconds.
 """
 from pathlib import Path
@@ -19,53 +20,63 @@ from surgisim.linalg import damped_pinv
 from surgisim.quiet import quiet_c_output
 
 JOINTS = ("trocar_pitch", "trocar_yaw", "insertion", "roll")
-TIP_FRAME = "scope_tip"
+TIP_FRAME = "tip"
 SHAFT_LINK = "shaft"
 #: Rows of a LOCAL [v; w] Jacobian that make up the feasible twist (w_x, w_y, w_z, v_z).
 FEASIBLE_ROWS = [3, 4, 5, 2]
 
 
 class FulcrumHolder:
-    """Kinematics of the 4-DOF holder: camera pose, Jacobians, the feasible-twist map."""
+    """Kinematics of the 4-DOF holder: tool pose, Jacobians, the feasible-twist map."""
 
-    def __init__(self, urdf: Path, camera_frame: str, wMt: np.ndarray):
+    def __init__(self, urdf: Path, tool_frame: str, wMt: np.ndarray):
         with quiet_c_output():
             self.model = pin.buildModelFromUrdf(str(urdf))
         self.data = self.model.createData()
         names = tuple(self.model.names[1:])
         if names != JOINTS:
             raise ValueError(f"{urdf}: expected joints {JOINTS}, found {names}")
-        if not self.model.existFrame(camera_frame):
-            frames = [f.name for f in self.model.frames if f.name.startswith("camera") and f.type == pin.FrameType.BODY]
-            raise ValueError(f"{urdf}: no frame {camera_frame!r} (camera frames: {', '.join(frames)})")
-        self.camera_id = self.model.getFrameId(camera_frame)
+        if not self.model.existFrame(tool_frame):
+            frames = [f.name for f in self.model.frames if f.type == pin.FrameType.BODY]
+            raise ValueError(f"{urdf}: no frame {tool_frame!r} (links: {', '.join(frames)})")
+        self.tool_id = self.model.getFrameId(tool_frame)
         self.tip_id = self.model.getFrameId(TIP_FRAME)
         self.wMt = np.asarray(wMt, dtype=float)
         self.lower = self.model.lowerPositionLimit.copy()
         self.upper = self.model.upperPositionLimit.copy()
         self.velocity_limit = self.model.velocityLimit.copy()
 
-    def camera_pose(self, q: np.ndarray) -> np.ndarray:
-        """wMc: 4x4 pose of the camera frame in the world."""
+    def tool_pose(self, q: np.ndarray) -> np.ndarray:
+        """4x4 pose of the tool frame in the world (wMc for a camera)."""
         pin.framesForwardKinematics(self.model, self.data, q)
-        return self.wMt @ self.data.oMf[self.camera_id].homogeneous
+        return self.wMt @ self.data.oMf[self.tool_id].homogeneous
 
     def jacobians(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(J_c, J_op) at q, from one Pinocchio pass.
+        """(J_tool, J_op) at q, from one Pinocchio pass.
 
-        J_c (6x4): camera twist [v; w] in the camera frame per joint rate.
+        J_tool (6x4): tool twist [v; w] in the tool frame per joint rate (J_c for a camera).
         J_op (4x4): feasible twist W = (w_x, w_y, w_z, v_z) of the shaft-aligned tip frame per
         joint rate. Within the URDF's +-60 degree limits its smallest singular value stays above
         cos(60 deg) = 0.5.
         """
         pin.computeJointJacobians(self.model, self.data, q)
         pin.updateFramePlacements(self.model, self.data)
-        Jc = pin.getFrameJacobian(self.model, self.data, self.camera_id, pin.LOCAL)
+        Jc = pin.getFrameJacobian(self.model, self.data, self.tool_id, pin.LOCAL)
         Jop = pin.getFrameJacobian(self.model, self.data, self.tip_id, pin.LOCAL)[FEASIBLE_ROWS]
         return Jc, Jop
 
+    def trocar_jacobian(self, q: np.ndarray) -> np.ndarray:
+        """J_t (4x4): (w_x, w_y, w_z) of the shaft in the fixed trocar frame and the insertion rate
+        v_z, per joint rate. Rotation rates in the trocar frame do not depend on the roll, which
+        suits a controller that leaves the roll free (Krupa's instrument)."""
+        pin.computeJointJacobians(self.model, self.data, q)
+        pin.updateFramePlacements(self.model, self.data)
+        J_aligned = pin.getFrameJacobian(self.model, self.data, self.tip_id, pin.LOCAL_WORLD_ALIGNED)
+        J_local = pin.getFrameJacobian(self.model, self.data, self.tip_id, pin.LOCAL)
+        return np.vstack([J_aligned[3:6], J_local[2:3]])
+
     def twist_basis(self, q: np.ndarray) -> np.ndarray:
-        """H (6x4): camera twist [v; w] (camera frame) produced by a feasible twist W, v_c = H W."""
+        """H (6x4): tool twist [v; w] (tool frame) produced by a feasible twist W, v_c = H W."""
         Jc, Jop = self.jacobians(q)
         return Jc @ np.linalg.inv(Jop)
 

@@ -17,6 +17,9 @@ from surgisim.world.scene import Scene
 
 SPOT_RGBA = (0.9, 1.0, 0.9, 1.0)
 HIGHLIGHT_RGBA = (1.0, 1.0, 1.0, 1.0)
+PATCH_RGBA = (0.95, 0.9, 0.85, 1.0)
+FLASHER_RGBA = (1.0, 0.95, 0.8, 1.0)
+_AWAY = homogeneous(np.eye(3), [0.0, 0.0, -10.0])
 # Clearance above the tissue so a drawn marker does not z-fight with it, metres.
 CLEARANCE = 5e-5
 
@@ -43,6 +46,25 @@ def clearing_lift(scene: Scene, wMs: np.ndarray, radius: float, samples: int = 1
     return CLEARANCE + max(0.0, float(np.nanmax(heights, initial=0.0)))
 
 
+class Marker:
+    """A visual-only light whose brightness is set per exposure (0: off, hidden)."""
+
+    def __init__(self, scene: Scene, shape: str, size: tuple, rgba: tuple):
+        self.scene, self.rgba = scene, np.array(rgba)
+        self.body = scene.add_marker(shape, size, rgba)
+        self.level = 1.0
+
+    def show(self, wMb: np.ndarray, level: float) -> None:
+        """Place the light at wMb, at this fraction of its full brightness."""
+        if level <= 0.0:
+            self.scene.set_pose(self.body, _AWAY)
+        else:
+            self.scene.set_pose(self.body, wMb)
+            if level != self.level:
+                self.scene.client.changeVisualShape(self.body, -1, rgbaColor=[*(self.rgba[:3] * level), 1.0])
+        self.level = level
+
+
 @dataclass(frozen=True)
 class LaserSpot:
     """The drawn spot's centre in the world (m): the spot's ground truth."""
@@ -58,7 +80,7 @@ class LaserPointer:
         self.origin = np.asarray(origin, dtype=float)
         self.aim_at(aim)
         self.radius = spot_radius
-        self.body = scene.add_marker("disc", (spot_radius,), SPOT_RGBA)
+        self.marker = Marker(scene, "disc", (spot_radius,), SPOT_RGBA)
         self.spot: LaserSpot | None = None
 
     def aim_at(self, aim) -> None:
@@ -68,19 +90,73 @@ class LaserPointer:
             raise ValueError("the laser's aim point must differ from its origin")
         self.direction = d / np.linalg.norm(d)
 
-    def update(self) -> LaserSpot | None:
-        """Ray-cast the beam (1 m long) and move the drawn spot; None if it hits nothing."""
+    def set_ray(self, origin: np.ndarray, direction: np.ndarray) -> None:
+        """Move the beam (a fibre on a moving instrument): world origin and unit direction."""
+        self.origin, self.direction = origin, direction
+
+    def update(self, level: float = 1.0) -> LaserSpot | None:
+        """Ray-cast the beam (1 m long) and draw the spot at this brightness (0: laser off).
+
+        Returns where the beam lands (truth, also while off), or None if it hits nothing.
+        """
         hit = self.scene.ray_cast(self.origin, self.origin + self.direction)
         if hit is None:
             self.spot = None
-            self.scene.set_pose(self.body, homogeneous(np.eye(3), [0.0, 0.0, -10.0]))
-        else:
-            point, normal = hit
-            lift = clearing_lift(self.scene, surface_frame(point, normal, self.direction, 0.0), self.radius)
-            wMs = surface_frame(point, normal, self.direction, lift)
-            self.spot = LaserSpot(wMs[:3, 3])
-            self.scene.set_pose(self.body, wMs)
+            self.marker.show(_AWAY, 0.0)
+            return None
+        point, normal = hit
+        lift = clearing_lift(self.scene, surface_frame(point, normal, self.direction, 0.0), self.radius)
+        wMs = surface_frame(point, normal, self.direction, lift)
+        self.spot = LaserSpot(wMs[:3, 3])
+        self.marker.show(wMs, level)
         return self.spot
+
+
+def on_fraction(t0: float, t1: float, period: float, phase: float = 0.0) -> float:
+    """Fraction of [t0, t1] (s) that a square wave is on: on during the first half of each period
+    counted from phase. At the instant t0 when t1 == t0."""
+    def on_time(t):
+        n, r = divmod(t - phase, period)
+        return n * period / 2 + min(r, period / 2)
+
+    if t1 <= t0:
+        return 1.0 if (t0 - phase) % period < period / 2 else 0.0
+    return (on_time(t1) - on_time(t0)) / (t1 - t0)
+
+
+def _drop_on_surface(scene: Scene, x: float, y: float, heading: float = 0.0) -> np.ndarray | None:
+    """Pose on the first surface below world (x, y), z along its normal; None if nothing is there."""
+    hit = scene.ray_cast(np.array([x, y, 1.0]), np.array([x, y, -1.0]))
+    if hit is None:
+        return None
+    return surface_frame(hit[0], hit[1], np.array([np.cos(heading), np.sin(heading), 0.0]))
+
+
+class Flasher:
+    """A light on the tissue blinking on its own clock (another device's LED): square wave, 50% duty."""
+
+    def __init__(self, marker: Marker, wMb: np.ndarray, frequency_hz: float):
+        self.marker, self.wMb, self.period = marker, wMb, 1.0 / frequency_hz
+        self.point = wMb[:3, 3]
+
+    @classmethod
+    def on_surface(cls, scene: Scene, x: float, y: float, frequency_hz: float, radius: float = 0.001):
+        wMb = _drop_on_surface(scene, x, y)
+        return None if wMb is None else cls(Marker(scene, "disc", (radius,), FLASHER_RGBA), wMb, frequency_hz)
+
+    def expose(self, t0: float, t1: float) -> float:
+        """Set the brightness seen by an exposure over [t0, t1]; returns that fraction."""
+        level = on_fraction(t0, t1, self.period)
+        self.marker.show(self.wMb, level)
+        return level
+
+
+def add_bright_patch(scene: Scene, x: float, y: float, radius: float) -> np.ndarray | None:
+    """A static pale round patch on the tissue (bright, spot-like, but never blinking)."""
+    wMb = _drop_on_surface(scene, x, y)
+    if wMb is not None:
+        Marker(scene, "disc", (radius,), PATCH_RGBA).show(wMb, 1.0)
+    return wMb
 
 
 def add_specular_highlight(scene: Scene, x: float, y: float, heading: float, size: tuple) -> np.ndarray | None:
@@ -89,10 +165,7 @@ def add_specular_highlight(scene: Scene, x: float, y: float, heading: float, siz
     heading (rad) orients its length in the world xy plane. Returns its pose on the surface, or
     None when nothing lies below (x, y).
     """
-    hit = scene.ray_cast(np.array([x, y, 1.0]), np.array([x, y, -1.0]))
-    if hit is None:
-        return None
-    body = scene.add_marker("box", (size[0], size[1], 1e-4), HIGHLIGHT_RGBA)
-    wMh = surface_frame(hit[0], hit[1], np.array([np.cos(heading), np.sin(heading), 0.0]))
-    scene.set_pose(body, wMh)
+    wMh = _drop_on_surface(scene, x, y, heading)
+    if wMh is not None:
+        scene.set_pose(scene.add_marker("box", (size[0], size[1], 1e-4), HIGHLIGHT_RGBA), wMh)
     return wMh

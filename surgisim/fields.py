@@ -1,0 +1,124 @@
+"""Typed scenario fields: a default plus the rules its value must meet, and the check itself.
+
+Each helper returns a dataclasses.field whose metadata the loader (scenario.py) checks; the
+checks produce the one-line errors ("FILE: section.key: expected ..., got ...").
+"""
+import math
+from dataclasses import field
+from pathlib import Path
+
+import cv2
+
+from surgisim import ROOT
+from surgisim.errors import ScenarioError
+
+
+def resolve(relative: str) -> Path:
+    """A path key's value, resolved against the repository root unless absolute."""
+    p = Path(relative)
+    return p if p.is_absolute() else ROOT / p
+
+
+def _spec(default, kind, **rules):
+    if isinstance(default, list):
+        return field(default_factory=lambda: tuple(default), metadata={"kind": kind, **rules})
+    return field(default=default, metadata={"kind": kind, **rules})
+
+
+def num(default, lo=-math.inf, hi=math.inf, lo_open=False):
+    return _spec(default, "float", lo=lo, hi=hi, lo_open=lo_open)
+
+
+def integer(default, lo=-math.inf, hi=math.inf, options=None):
+    return _spec(default, "int", lo=lo, hi=hi, options=options)
+
+
+def choice(default, *options):
+    return _spec(default, "choice", options=options if options else None)
+
+
+def vector(default, n=None, lo=-math.inf, hi=math.inf):
+    """A list of n numbers (any length when n is None); an empty list only where the default is
+    [] (meaning "derive it": the image centre, the true intrinsics)."""
+    return _spec(default, "vector", n=n, lo=lo, hi=hi, allow_empty=not default)
+
+
+def rows(default, width):
+    """A list of rows, each a list of `width` numbers."""
+    return _spec(default, "rows", width=width)
+
+
+def path(default):
+    """A file path, relative to the repository root (or absolute); it must exist."""
+    return _spec(default, "path")
+
+
+def image(default):
+    """An image file (PNG, JPEG) that OpenCV can read."""
+    return _spec(default, "image")
+
+
+def _number(x) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool)
+
+
+def check_value(where: str, key: str, value, meta: dict):
+    """Validate one value against its field's rules; returns the value converted."""
+    kind = meta["kind"]
+
+    def fail(expected):
+        raise ScenarioError(f"{where}: {key}: expected {expected}, got {value!r}")
+
+    def bounds_text():
+        lo, hi = meta.get("lo", -math.inf), meta.get("hi", math.inf)
+        parts = []
+        if lo > -math.inf:
+            parts.append(f"{'>' if meta.get('lo_open') else '>='} {lo:g}")
+        if hi < math.inf:
+            parts.append(f"<= {hi:g}")
+        return " and ".join(parts)
+
+    def in_bounds(x):
+        lo, hi = meta.get("lo", -math.inf), meta.get("hi", math.inf)
+        return (x > lo if meta.get("lo_open") else x >= lo) and x <= hi
+
+    if kind in ("float", "int"):
+        what = ("an integer" if kind == "int" else "a finite number") + (f" {bounds_text()}" if bounds_text() else "")
+        if meta.get("options"):
+            what = "one of " + ", ".join(map(str, meta["options"]))
+        if not _number(value) or (kind == "int" and not isinstance(value, int)) or not math.isfinite(value) \
+                or not in_bounds(value) or (meta.get("options") and value not in meta["options"]):
+            fail(what)
+        return int(value) if kind == "int" else float(value)
+    if kind == "choice":
+        options = meta["options"]
+        if not isinstance(value, str) or (options and value not in options):
+            fail(f"one of {', '.join(map(repr, options))}" if options else "a string")
+        return value
+    if kind in ("path", "image"):
+        if not isinstance(value, str):
+            fail("a file path (string)")
+        if not resolve(value).is_file():
+            raise ScenarioError(f"{where}: {key}: file not found: {resolve(value)}")
+        if kind == "image" and cv2.imread(str(resolve(value)), cv2.IMREAD_REDUCED_GRAYSCALE_8) is None:
+            raise ScenarioError(f"{where}: {key}: expected an image file (PNG, JPEG), got {resolve(value)}")
+        return value
+    if kind == "vector":
+        n = meta["n"]
+        what = f"a list of {n} finite numbers" if n else "a list of finite numbers"
+        if meta["allow_empty"]:
+            what += " (or [])"
+        if not isinstance(value, list) or not all(_number(x) and math.isfinite(x) for x in value):
+            fail(what)
+        if (not value and not meta["allow_empty"]) or (value and n and len(value) != n):
+            fail(what)
+        if not all(in_bounds(x) for x in value):
+            fail(f"{what}, each {bounds_text()}")
+        return tuple(float(x) for x in value)
+    if kind == "rows":
+        w = meta["width"]
+        if not isinstance(value, list) or not all(
+                isinstance(r, list) and len(r) == w and all(_number(x) and math.isfinite(x) for x in r) for r in value):
+            fail(f"a list of [{', '.join(['number'] * w)}] rows")
+        return tuple(tuple(float(x) for x in r) for r in value)
+    raise AssertionError(kind)

@@ -1,0 +1,172 @@
+"""Scenario sections: one frozen dataclass per TOML table, and which tables each task reads.
+
+A scenario's top-level `task` picks the tables ("centering" by default): the laparoscope
+centring a laser spot (eye-in-hand), or Krupa's laser-pointing instrument (eye-to-hand).
+Units are in the key names where they are not SI: *_deg degrees, *_px pixels, *_hz hertz.
+"""
+from dataclasses import dataclass
+
+from surgisim import metrics
+from surgisim.fields import choice, image, integer, num, path, rows, vector
+
+
+@dataclass(frozen=True)
+class Holder:
+    """A fulcrum holder: its URDF, the trocar's pose in the world, the start joints."""
+
+    urdf: str = path("robots/laparoscope_holder.urdf")
+    trocar_xyz: tuple = vector([0.0, 0.0, 0.16], n=3)
+    trocar_rpy_deg: tuple = vector([180.0, 0.0, 0.0], n=3)
+    q0: tuple = vector([0.0, 0.0, 0.07, 0.0], n=4)  # trocar_pitch rad, trocar_yaw rad, insertion m, roll rad
+
+
+@dataclass(frozen=True)
+class Robot(Holder):
+    """The laparoscope holder; the camera rides on it (eye-in-hand)."""
+
+    camera_frame: str = choice("camera_0deg")
+
+
+@dataclass(frozen=True)
+class Instrument(Holder):
+    """The laser-pointing instrument on its holder; led_offsets_m is the calibration the depth
+    estimator believes: each LED's distance behind the tip along the shaft (m), tip-most first."""
+
+    urdf: str = path("robots/laser_instrument.urdf")
+    led_offsets_m: tuple = vector([0.01, 0.02, 0.035], n=3, lo=0.0)
+
+
+@dataclass(frozen=True)
+class Camera:
+    fx: float = num(280.0, lo=0.0, lo_open=True)
+    fy: float = num(280.0, lo=0.0, lo_open=True)
+    cx: float = num(159.5)
+    cy: float = num(119.5)
+    width: int = integer(320, lo=16, hi=4096)
+    height: int = integer(240, lo=16, hi=4096)
+    near_m: float = num(0.005, lo=0.0, lo_open=True)
+    far_m: float = num(0.5, lo=0.0, lo_open=True)
+    rate_hz: float = num(50.0, lo=0.0, lo_open=True)
+    latency_s: float = num(0.02, lo=0.0)
+    noise_std: float = num(2.0, lo=0.0)  # grey levels, Gaussian, per pixel
+
+
+@dataclass(frozen=True)
+class FixedCamera(Camera):
+    """A laparoscope held still, looking from eye_m at target_m (image up = world +y side)."""
+
+    eye_m: tuple = vector([0.0, -0.05, 0.13], n=3)
+    target_m: tuple = vector([0.0, 0.0, 0.035], n=3)
+
+
+@dataclass(frozen=True)
+class Phantom:
+    organ_mesh: str = path("phantoms/liver.obj")
+    organ_texture: str = image("phantoms/liver_texture.png")
+    cavity_mesh: str = path("phantoms/cavity.obj")
+    cavity_texture: str = image("phantoms/cavity_texture.png")
+    position_m: tuple = vector([0.0, 0.0, 0.0], n=3)
+    yaw_deg: float = num(0.0)
+    highlights: tuple = rows([], width=3)  # specular streaks: [x_m, y_m, heading_deg] each
+    highlight_size_m: tuple = vector([0.008, 0.0012], n=2, lo=0.0)
+    bright_patches: tuple = rows([], width=3)  # static bright round patches: [x_m, y_m, radius_m]
+    flashers: tuple = rows([], width=3)        # lights blinking on their own: [x_m, y_m, frequency_hz]
+
+
+@dataclass(frozen=True)
+class Laser:
+    origin_m: tuple = vector([0.06, 0.04, 0.16], n=3)
+    aim_m: tuple = vector([0.0, 0.0, 0.03], n=3)
+    spot_radius_m: float = num(0.0012, lo=0.0, lo_open=True)
+
+
+@dataclass(frozen=True)
+class Vision:
+    threshold: int = integer(200, lo=1, hi=254)
+    min_area_px: int = integer(6, lo=1)
+    max_area_px: int = integer(2000, lo=1)
+    max_elongation: float = num(2.0, lo=1.0)
+
+
+@dataclass(frozen=True)
+class Timing:
+    rate_hz: float = num(50.0, lo=0.0, lo_open=True)
+    compute_delay_s: float = num(0.0, lo=0.0)
+
+
+@dataclass(frozen=True)
+class Controller(Timing):
+    dof: int = integer(2, options=(2, 4))
+    gain: float = num(2.5, lo=0.0)
+    interaction: str = choice("current", "current", "desired", "mean")
+    depth_m: float = num(0.05, lo=0.0, lo_open=True)
+    desired_px: tuple = vector([], n=2)  # empty: the image centre (cx, cy) of the calibration
+    intrinsics: tuple = vector([], n=4)  # calibration [fx, fy, cx, cy]; empty: the true camera's
+
+
+@dataclass(frozen=True)
+class Run:
+    duration_s: float = num(5.0, lo=0.0, lo_open=True)
+    physics_dt_s: float = num(0.002, lo=1e-5, hi=0.1)
+    seed: int = integer(0, lo=0)
+    record_image_hz: float = num(25.0, lo=0.0, lo_open=True)
+
+
+@dataclass(frozen=True)
+class Lights:
+    """Blink schedule of the instrument's lasers and LEDs against the camera's frames.
+
+    Lasers are on during even blink periods, LEDs during odd ones; a blink period lasts
+    period_scale camera periods and starts phase_s after the first exposure (1, 0: in step with
+    the frames, even frames lasers, odd frames LEDs). Each exposure lasts exposure_s; a light
+    that toggles during it shows at the fraction of the exposure it was on.
+    """
+
+    period_scale: float = num(1.0, lo=0.0, lo_open=True)
+    phase_s: float = num(0.0)
+    exposure_s: float = num(0.004, lo=0.0, lo_open=True)
+    spot_radius_m: float = num(0.001, lo=0.0, lo_open=True)
+    led_radius_m: float = num(0.0013, lo=0.0, lo_open=True)
+
+
+@dataclass(frozen=True)
+class BlinkVision:
+    """Temporal high-pass detection (vision/blink.py)."""
+
+    diff_threshold: int = integer(50, lo=1, hi=254)
+    min_area_px: int = integer(4, lo=1)
+    max_area_px: int = integer(400, lo=1)
+    max_elongation: float = num(2.0, lo=1.0)
+    max_motion_px: int = integer(6, lo=0)
+    collinear_tol_px: float = num(1.0, lo=0.0, lo_open=True)
+
+
+@dataclass(frozen=True)
+class KrupaController(Timing):
+    """Identification, retrieval and positioning (seed 003, "Control of the position of the spot")."""
+
+    gain: float = num(2.0, lo=0.0)                 # spot-centre servo, 1/s
+    depth_gain: float = num(2.0, lo=0.0)           # insertion servo, 1/s
+    desired_px: tuple = vector([], n=2)            # empty: the image centre
+    depth_target_m: float = num(0.01, lo=0.0, lo_open=True)
+    identify_rate: float = num(0.1, lo=0.0, lo_open=True)    # rad/s of each open-loop move
+    identify_time_s: float = num(0.4, lo=0.0, lo_open=True)  # dT of each move
+    identify_settle_s: float = num(0.1, lo=0.0)             # wait before reading the image
+    retrieval_done_px: float = num(2.0, lo=0.0, lo_open=True)
+    retrieval_done_hold_s: float = num(0.3, lo=0.0)
+
+
+@dataclass(frozen=True)
+class Task:
+    """The tables a task reads, its metrics (the names [expect] may use)."""
+
+    sections: dict
+    metrics: tuple
+
+
+TASKS = {
+    "centering": Task({"robot": Robot, "camera": Camera, "phantom": Phantom, "laser": Laser, "vision": Vision,
+                       "controller": Controller, "run": Run}, metrics.CENTERING),
+    "krupa": Task({"instrument": Instrument, "camera": FixedCamera, "phantom": Phantom, "lights": Lights,
+                   "vision": BlinkVision, "controller": KrupaController, "run": Run}, metrics.KRUPA),
+}

@@ -1,0 +1,21 @@
+"""Tasks: what a scenario's world holds, what its camera sees, and how it is controlled.
+
+centering: the laparoscope centres a fixed laser spot (eye-in-hand).
+"""
+from surgisim.scenario import Scenario
+from surgisim.tasks.centering import Centering
+
+from surgisim.viz.centering import CenteringRecorder
+from surgisim.viz.recording import Recording
+
+TASKS = {"centering": (Centering, CenteringRecorder)}
+
+
+def make_simulation(scenario: Scenario, recorder=None):
+    """The simulation of the scenario's task (a runner.Loop)."""
+    return TASKS[scenario.task][0](scenario, recorder=recorder)
+
+
+def make_recorder(scenario: Scenario, path) -> Recording:
+    """The task's Rerun recorder, writing to path."""
+    return TASKS[scenario.task][1](path, scenario.run.record_image_hz)
