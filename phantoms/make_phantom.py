@@ -47,7 +47,7 @@ def liver_surface(n_theta=50, n_phi=60):
     """Deformed half-flattened ellipsoid: rows of latitude theta in [0, pi], longitude phi."""
     a, b, c = 0.085, 0.060, 0.035
     bumps = [(rng_a, k1, k2, ph) for rng_a, k1, k2, ph in zip(
-        RNG.uniform(0.03, 0.08, 6), RNG.integers(1, 4, 6), RNG.integers(1, 4, 6), RNG.uniform(0, 2 * np.pi, 6))]
+        RNG.uniform(0.01, 0.03, 6), RNG.integers(1, 4, 6), RNG.integers(1, 4, 6), RNG.uniform(0, 2 * np.pi, 6))]
     th = np.linspace(0.0, np.pi, n_theta + 1)
     ph = np.linspace(0.0, 2 * np.pi, n_phi, endpoint=False)
     T, P = np.meshgrid(th, ph, indexing="ij")

@@ -130,22 +130,24 @@ class Loop:
         self.fulcrum_now = self.fulcrum_max = self.fulcrum_error()
 
     def _add_distractors(self) -> None:
+        """Highlights, bright patches and flashers on the tissue; their world points (truth) go to
+        self.distractor_points."""
         sc = self.scenario
+        self.distractor_points, self.flashers = [], []
         for x, y, heading_deg in sc.phantom.highlights:
-            if add_specular_highlight(self.scene, x, y, math.radians(heading_deg), sc.phantom.highlight_size_m) is None:
-                raise ScenarioError(f"{sc.source}: phantom.highlights: expected points above the phantom, "
-                                    f"got [{x:g}, {y:g}]")
+            placed = add_specular_highlight(self.scene, x, y, math.radians(heading_deg), sc.phantom.highlight_size_m)
+            self._placed(placed, "phantom.highlights", x, y)
         for x, y, radius in sc.phantom.bright_patches:
-            if add_bright_patch(self.scene, x, y, radius) is None:
-                raise ScenarioError(f"{sc.source}: phantom.bright_patches: expected points above the phantom, "
-                                    f"got [{x:g}, {y:g}]")
-        self.flashers = []
+            self._placed(add_bright_patch(self.scene, x, y, radius), "phantom.bright_patches", x, y)
         for x, y, hz in sc.phantom.flashers:
             flasher = Flasher.on_surface(self.scene, x, y, hz)
-            if flasher is None:
-                raise ScenarioError(f"{sc.source}: phantom.flashers: expected points above the phantom, "
-                                    f"got [{x:g}, {y:g}]")
+            self._placed(None if flasher is None else flasher.wMb, "phantom.flashers", x, y)
             self.flashers.append(flasher)
+
+    def _placed(self, wMb: np.ndarray | None, key: str, x: float, y: float) -> None:
+        if wMb is None:
+            raise ScenarioError(f"{self.scenario.source}: {key}: expected points above the phantom, got [{x:g}, {y:g}]")
+        self.distractor_points.append(wMb[:3, 3])
 
     @property
     def t(self) -> float:

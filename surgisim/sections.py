@@ -33,7 +33,7 @@ class Instrument(Holder):
     estimator believes: each LED's distance behind the tip along the shaft (m), tip-most first."""
 
     urdf: str = path("robots/laser_instrument.urdf")
-    led_offsets_m: tuple = vector([0.01, 0.02, 0.035], n=3, lo=0.0)
+    led_offsets_m: tuple = vector([0.01, 0.03, 0.05], n=3, lo=0.0)
 
 
 @dataclass(frozen=True)
@@ -154,6 +154,9 @@ class KrupaController(Timing):
     identify_settle_s: float = num(0.1, lo=0.0)             # wait before reading the image
     retrieval_done_px: float = num(2.0, lo=0.0, lo_open=True)
     retrieval_done_hold_s: float = num(0.3, lo=0.0)
+    approach_mps: float = num(0.02, lo=0.0)                  # blind insertion until the markers show
+    approach_max_m: float = num(0.08, lo=0.0)
+    jw_px_per_rad: tuple = vector([], n=4)                   # [J11, J12, J21, J22]; empty: identify
 
 
 @dataclass(frozen=True)

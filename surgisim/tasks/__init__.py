@@ -1,14 +1,17 @@
 """Tasks: what a scenario's world holds, what its camera sees, and how it is controlled.
 
 centering: the laparoscope centres a fixed laser spot (eye-in-hand).
+krupa: Krupa's laser-pointing instrument is retrieved and positioned (eye-to-hand).
 """
 from surgisim.scenario import Scenario
 from surgisim.tasks.centering import Centering
+from surgisim.tasks.krupa import Krupa
 
 from surgisim.viz.centering import CenteringRecorder
+from surgisim.viz.krupa import KrupaRecorder
 from surgisim.viz.recording import Recording
 
-TASKS = {"centering": (Centering, CenteringRecorder)}
+TASKS = {"centering": (Centering, CenteringRecorder), "krupa": (Krupa, KrupaRecorder)}
 
 
 def make_simulation(scenario: Scenario, recorder=None):

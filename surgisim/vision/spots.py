@@ -1,7 +1,8 @@
 """Bright-spot detection in a rendered RGB image with OpenCV.
 
 Threshold the grey image, label connected components, keep those whose area and shape fit a
-laser spot (a compact, roundish blob), and return their sub-pixel centroids. A specular streak
+laser spot (a compact, roundish blob, not cut by the image border), and return their sub-pixel
+centroids. A specular streak
 passes the threshold but is long and thin (elongation test); a large glare fails the area test.
 Pixels: origin at the top-left pixel's centre, u right, v down.
 """
@@ -25,12 +26,14 @@ class SpotDetectorParams:
 
 @dataclass(frozen=True)
 class Blob:
-    """A connected bright region: weighted centroid (px), area (px), elongation (>= 1)."""
+    """A connected bright region: weighted centroid (px), area (px), elongation (>= 1), and whether
+    the image border cuts it (its centroid is then biased)."""
 
     u: float
     v: float
     area: int
     elongation: float
+    clipped: bool = False
 
     @property
     def uv(self) -> np.ndarray:
@@ -72,7 +75,8 @@ def bright_blobs(grey: np.ndarray, threshold: int) -> list[Blob]:
         du, dv = us[inside] - us[inside].mean(), vs[inside] - vs[inside].mean()
         cov = np.array([[du @ du, du @ dv], [du @ dv, dv @ dv]]) / area + np.eye(2) / 12.0
         lo, hi = np.linalg.eigvalsh(cov)
-        blobs.append(Blob(float(u), float(v), int(area), float(np.sqrt(hi / lo))))
+        clipped = x == 0 or y == 0 or x + w == W or y + h == H
+        blobs.append(Blob(float(u), float(v), int(area), float(np.sqrt(hi / lo)), bool(clipped)))
     return blobs
 
 
@@ -81,7 +85,8 @@ def detect_spot(rgb: np.ndarray, params: SpotDetectorParams) -> SpotDetection:
     grey = cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY)
     accepted, rejected = [], []
     for b in bright_blobs(grey, params.threshold):
-        ok = params.min_area_px <= b.area <= params.max_area_px and b.elongation <= params.max_elongation
+        ok = (params.min_area_px <= b.area <= params.max_area_px and b.elongation <= params.max_elongation
+              and not b.clipped)
         (accepted if ok else rejected).append(b)
     if len(accepted) == 1:
         return SpotDetection(accepted[0], tuple(rejected), "found")

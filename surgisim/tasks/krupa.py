@@ -1,0 +1,241 @@
+"""Krupa's laser-pointing instrument: autonomous retrieval and positioning (eye-to-hand).
+
+A laparoscope held still looks at the organ; the instrument on the fulcrum holder projects four
+laser spots (fibre frames in robots/laser_instrument.urdf) and carries three LED markers on its
+shaft axis. Lasers light the even frames, LEDs the odd ones (world/lights.on_fraction over each
+exposure, lights.* in the scenario); vision/blink.py picks them out by temporal high-pass
+filtering; vision/cross_ratio.py gives the spot centre and the depth; control/krupa.py runs the
+identify -> retrieve -> position stages. Ground truth (true spot and LED pixels, true depth, the
+true J_w by finite differences) is kept for metrics only.
+"""
+import numpy as np
+
+from surgisim.camera.acquisition import Frame
+from surgisim.control.krupa import KrupaController, KrupaParams, Measurement
+from surgisim.linalg import damped_pinv, homogeneous
+from surgisim.runner import Loop
+from surgisim.vision.blink import BlinkDetector, BlinkParams
+from surgisim.vision.cross_ratio import depth_from_cross_ratio, spot_centre
+from surgisim.world.lights import LaserPointer, Marker, on_fraction
+
+FIBRES = [f"fibre_{i}" for i in range(4)]
+LEDS = [f"led_{i}" for i in range(3)]
+LED_RGBA = (1.0, 1.0, 0.55, 1.0)
+SHAFT_RADIUS = 0.002     # m, as in laser_instrument.urdf
+SHAFT_LENGTH = 0.3      # m
+MATCH_PX = 2.0            # a reported feature within this of a true one is a true positive
+_FD_STEP = 1e-3           # rad, finite-difference step of the true J_w
+
+
+def look_at(eye: np.ndarray, target: np.ndarray) -> np.ndarray:
+    """wMc of a camera at eye looking at target, OpenCV axes, with world -y at the image bottom."""
+    z = (target - eye) / np.linalg.norm(target - eye)
+    y = np.array([0.0, -1.0, 0.0]) + z[1] * z   # world -y, made orthogonal to z
+    y /= np.linalg.norm(y)
+    return homogeneous(np.column_stack([np.cross(y, z), y, z]), eye)
+
+
+def segment_distance(a0: np.ndarray, a1: np.ndarray, b0: np.ndarray, b1: np.ndarray) -> float:
+    """Smallest distance between segments a0-a1 and b0-b1 (sampled on a, exact on b; m)."""
+    d = b1 - b0
+    points = a0 + np.linspace(0.0, 1.0, 200)[:, None] * (a1 - a0)
+    s = np.clip((points - b0) @ d / (d @ d), 0.0, 1.0)
+    return float(np.linalg.norm(points - (b0 + s[:, None] * d), axis=1).min())
+
+
+class Krupa(Loop):
+    def __init__(self, scenario, recorder=None):
+        super().__init__(scenario, "instrument", "tip", "instrument.urdf", recorder)
+        sc = scenario
+        self.wMc = look_at(np.array(sc.camera.eye_m), np.array(sc.camera.target_m))
+        self.lasers = [LaserPointer(self.scene, [0.0, 0.0, 1.0], [0.0, 0.0, 0.0], sc.lights.spot_radius_m)
+                       for _ in FIBRES]
+        self.leds = [Marker(self.scene, "disc", (sc.lights.led_radius_m,), LED_RGBA) for _ in LEDS]
+        v = sc.vision
+        self.detector = BlinkDetector(BlinkParams(v.diff_threshold, v.min_area_px, v.max_area_px, v.max_elongation,
+                                                  v.max_motion_px, v.collinear_tol_px))
+        ctl = sc.controller
+        self.desired_px = np.array(ctl.desired_px or (self.intrinsics.cx, self.intrinsics.cy))
+        self.controller = KrupaController(KrupaParams(
+            ctl.gain, ctl.depth_gain, self.desired_px, ctl.depth_target_m, ctl.identify_rate, ctl.identify_time_s,
+            ctl.identify_settle_s, ctl.retrieval_done_px, ctl.retrieval_done_hold_s, ctl.approach_mps,
+            ctl.approach_max_m), np.array(ctl.jw_px_per_rad).reshape(2, 2) if ctl.jw_px_per_rad else None)
+        self.blink_period = 2.0 / sc.camera.rate_hz * sc.lights.period_scale
+        self.centre: Measurement | None = None
+        self.depth: Measurement | None = None
+        self.frames: list[dict] = []      # per delivered frame: what vision reported, and the truth
+        self.jw_true_at_identification: np.ndarray | None = None
+        self.stability: list[float] = []  # min eigenvalue of sym(J Jhat^-1) at laser frames (truth)
+        if recorder is not None:
+            recorder.start(self)
+
+    def camera_pose(self) -> np.ndarray:
+        return self.wMc
+
+    # --- the world at an exposure -------------------------------------------------------------
+    def _cast_fibres(self, level: float) -> list:
+        spots = []
+        for laser, fibre in zip(self.lasers, FIBRES):
+            M = self.link_pose(fibre)
+            laser.set_ray(M[:3, 3] + 5e-4 * M[:3, 2], M[:3, 2])
+            spot = laser.update(level)
+            spots.append(None if spot is None else spot.point)
+        return spots
+
+    def visible(self, wP: np.ndarray, slack: float = 5e-4) -> bool:
+        """True when neither the tissue (ray cast) nor the instrument's shaft (a cylinder of
+        SHAFT_RADIUS from the tip back SHAFT_LENGTH) lies between the camera and wP (truth)."""
+        eye = self.wMc[:3, 3]
+        hit = self.scene.ray_cast(eye, wP + (wP - eye) * 1e-3)
+        if hit is not None and np.linalg.norm(hit[0] - eye) < np.linalg.norm(wP - eye) - slack:
+            return False
+        M = self.link_pose("tip")
+        return segment_distance(eye, wP, M[:3, 3], M[:3, 3] - SHAFT_LENGTH * M[:3, 2]) > SHAFT_RADIUS
+
+    def _truth_px(self, points: list) -> np.ndarray:
+        return np.array([self.project_truth(self.wMc, p) if p is not None and self.visible(p) else (np.nan, np.nan)
+                         for p in points])
+
+    def true_depth(self) -> float | None:
+        """Distance (m) from the tip along the shaft axis to the tissue (truth)."""
+        M = self.link_pose("tip")
+        hit = self.scene.ray_cast(M[:3, 3] + 1e-4 * M[:3, 2], M[:3, 3] + 0.5 * M[:3, 2])
+        return None if hit is None else float(np.linalg.norm(hit[0] - M[:3, 3]))
+
+    def true_centre_px(self) -> np.ndarray:
+        """True image spot centre: the diagonals of the true spots' projections (truth)."""
+        px = np.array([self.project_truth(self.wMc, p) if p is not None else (np.nan, np.nan)
+                       for p in (l.spot.point if l.spot else None for l in self.lasers)])
+        if np.isnan(px).any():
+            return np.full(2, np.nan)
+        centre = spot_centre(px)
+        return np.full(2, np.nan) if centre is None else centre
+
+    def prepare_exposure(self, wMc: np.ndarray) -> dict:
+        t0 = self.t
+        laser_level = on_fraction(t0, t0 + self.exposure_s, self.blink_period, self.scenario.lights.phase_s)
+        led_level = 1.0 - laser_level
+        spots = self._cast_fibres(laser_level)
+        eye = wMc[:3, 3]
+        axis = self.link_pose("tip")[:3, 2]
+        led_points = []
+        for led, name in zip(self.leds, LEDS):
+            p = self.link_pose(name)[:3, 3]
+            towards = (eye - p) / np.linalg.norm(eye - p)
+            # A glowing ball seen as a disc facing the camera, moved along the line of sight until
+            # it clears the shaft: same projection as the LED centre on the axis.
+            sin_view = max(np.linalg.norm(np.cross(towards, axis)), 0.2)
+            billboard = p + ((SHAFT_RADIUS + self.scenario.lights.led_radius_m) / sin_view + 5e-4) * towards
+            x = np.cross([0.0, 0.0, 1.0], towards)
+            x = x / np.linalg.norm(x) if np.linalg.norm(x) > 1e-9 else np.array([1.0, 0.0, 0.0])
+            led.show(homogeneous(np.column_stack([x, np.cross(towards, x), towards]), billboard), led_level)
+            led_points.append(billboard)
+        return {"laser_level": laser_level, "led_level": led_level, "spots_px": self._truth_px(spots),
+                "leds_px": self._truth_px(led_points), "centre_px": self.true_centre_px(),
+                "depth_m": self.true_depth(), "flashers_px": self._truth_px([f.point for f in self.flashers])}
+
+    # --- perception ----------------------------------------------------------------------------
+    def process(self, frame: Frame) -> None:
+        index = len(self.frames)
+        group = "laser" if index % 2 == 0 else "led"   # the acquisition's schedule, not the lights'
+        det = self.detector.detect(frame.image, group)
+        t = frame.step * self.dt
+        if group == "laser":
+            centre = spot_centre(det.features) if det.features is not None else None
+            self.centre = Measurement(t, centre) if centre is not None else None
+        else:
+            depth = (depth_from_cross_ratio(det.features, self.centre.value, self.scenario.instrument.led_offsets_m)
+                     if det.features is not None and self.centre is not None else None)
+            self.depth = Measurement(t, depth) if depth is not None else None
+        self.frames.append({"t": t, "group": group, "detection": det, "truth": frame.truth,
+                            "centre": None if self.centre is None else self.centre.value,
+                            "depth": None if self.depth is None else self.depth.value,
+                            "stage": self.controller.stage})
+        if group == "laser" and self.controller.jw_hat is not None:
+            self.stability.append(self.stability_margin())
+        if self.recorder is not None:
+            self.recorder.frame(self, frame, det)
+
+    # --- control ---------------------------------------------------------------------------------
+    def command(self) -> np.ndarray:
+        was_identifying = self.controller.stage == "identify"
+        if was_identifying and self.jw_true_at_identification is None:
+            self.jw_true_at_identification = self.true_jw()
+        W = self.controller.command(self.t, self.control_every * self.dt, self.centre, self.depth)
+        return damped_pinv(self.holder.trocar_jacobian(self.q)) @ W
+
+    # --- truth for metrics -----------------------------------------------------------------------
+    def true_jw(self) -> np.ndarray:
+        """True J_w (px per rad/s of w_x, w_y in the trocar frame) by central differences of the
+        true spot centre's image; the robot is put back where it was."""
+        q0 = self.q.copy()
+        Jt_inv = np.linalg.inv(self.holder.trocar_jacobian(q0))
+        columns = []
+        for axis in range(2):
+            centres = []
+            for sign in (1.0, -1.0):
+                dq = Jt_inv @ (sign * _FD_STEP * np.eye(4)[axis])
+                self.scene.set_joints(self.robot, q0 + dq)
+                self._cast_fibres(0.0)
+                centres.append(self.true_centre_px())
+            columns.append((centres[0] - centres[1]) / (2 * _FD_STEP))
+        self.scene.set_joints(self.robot, q0)
+        self._cast_fibres(0.0)
+        return np.column_stack(columns)
+
+    def stability_margin(self) -> float:
+        """Smallest eigenvalue of the symmetric part of J Jhat^-1 (> 0: the loop converges)."""
+        M = self.true_jw() @ np.linalg.inv(self.controller.jw_hat)
+        return float(np.linalg.eigvalsh((M + M.T) / 2).min())
+
+    def task_metrics(self) -> dict:
+        ctl = self.controller
+        stages = dict((s, t) for t, s in reversed(ctl.stage_log))
+        retrieval = stages.get("position", None)
+        out = {"final_stage": ctl.stage, "retrieval_time_s": None if retrieval is None else retrieval - stages["retrieve"]}
+        if ctl.jw_hat is not None and self.jw_true_at_identification is not None:
+            J = self.jw_true_at_identification
+            out["jw_relative_error"] = float(np.linalg.norm(ctl.jw_hat - J) / np.linalg.norm(J))
+        if self.stability:
+            out["jw_stable"] = bool(min(self.stability) > 0)
+        laser_frames = [f for f in self.frames if f["group"] == "laser" and not np.isnan(f["truth"]["centre_px"][0])]
+        if laser_frames:
+            out["final_error_px"] = float(np.linalg.norm(laser_frames[-1]["truth"]["centre_px"] - self.desired_px))
+        depth_frames = [f for f in self.frames if f["depth"] is not None and f["truth"]["depth_m"] is not None]
+        if depth_frames:
+            last = depth_frames[-1]
+            out["depth_error_mm"] = 1e3 * abs(last["depth"] - last["truth"]["depth_m"])
+        final_depth = self.true_depth()
+        if final_depth is not None:
+            out["final_depth_mm"] = 1e3 * final_depth
+            out["final_depth_error_mm"] = 1e3 * abs(final_depth - self.scenario.controller.depth_target_m)
+        out.update(self.detection_scores())
+        return out
+
+    def detection_scores(self) -> dict:
+        """Precision: the reported spots and markers that lie within MATCH_PX of a true one that
+        was lit (at least half the exposure) and in view. Recall: over the frames whose group (4
+        spots or 3 markers) was lit and wholly in view (the detector reports whole groups only),
+        the true features reported. Frames before the filter has two frames of history are left
+        out. features_lost_frames: those frames where the group was not reported."""
+        tp = fp = expected = found = lost = 0
+        for f in self.frames[2:]:
+            truth = f["truth"]
+            lit = [g for g in ("laser", "led") if truth[f"{g}_level"] >= 0.5]
+            true_px = [p for g in lit for p in truth["spots_px" if g == "laser" else "leds_px"] if not np.isnan(p[0])]
+            reported = [] if f["detection"].features is None else list(f["detection"].features)
+            unmatched = list(true_px)
+            matched = 0
+            for p in reported:
+                distances = [np.linalg.norm(p - q) for q in unmatched]
+                if distances and min(distances) < MATCH_PX:
+                    unmatched.pop(int(np.argmin(distances)))
+                    matched += 1
+            tp, fp = tp + matched, fp + len(reported) - matched
+            group_px = truth["spots_px" if f["group"] == "laser" else "leds_px"]
+            if f["group"] in lit and not np.isnan(group_px).any():
+                expected += len(group_px)
+                found += matched
+                lost += not reported
+        return {"detection_precision": tp / (tp + fp) if tp + fp else None,
+                "detection_recall": found / expected if expected else None, "features_lost_frames": lost}

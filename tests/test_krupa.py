@@ -1,0 +1,161 @@
+"""Krupa's laser-pointing instrument: blink-synchronised detection, cross-ratio depth, J_w
+identification, retrieval and positioning; physical results against ground truth."""
+import numpy as np
+import pytest
+
+from surgisim.scenario import load
+from surgisim.tasks import make_simulation
+from surgisim.vision.blink import BlinkDetector, BlinkParams
+from surgisim.world.lights import on_fraction
+
+PARAMS = BlinkParams(diff_threshold=50, min_area_px=4, max_area_px=400, max_elongation=3.0, max_motion_px=6,
+                     collinear_tol_px=1.0)
+
+
+@pytest.fixture(scope="module")
+def krupa_run():
+    sim = make_simulation(load("krupa_retrieval"))
+    metrics = sim.run()
+    yield sim, metrics
+    sim.close()
+
+
+def test_scenario_meets_its_criteria(krupa_run):
+    sim, m = krupa_run
+    failed = [str(c) for c in sim.scenario.expect if not c.holds(m)]
+    assert not failed, (failed, m)
+    assert m["final_error_px"] < 1 and m["depth_error_mm"] < 1 and m["final_depth_error_mm"] < 1
+    assert m["jw_stable"] and m["detection_precision"] >= 0.99 and m["detection_recall"] >= 0.98
+    assert m["fulcrum_error_max_m"] < 1e-6
+    assert sim.controller.stage == "position" and m["retrieval_time_s"] > 0
+
+
+def test_open_loop_jw_is_within_10_percent_of_the_true_jacobian(krupa_run):
+    _, m = krupa_run
+    assert m["jw_relative_error"] < 0.10
+
+
+def test_the_instrument_starts_out_of_view_and_ends_in_view(krupa_run):
+    sim, _ = krupa_run
+    first_led_frame, last_led_frame = sim.frames[1], [f for f in sim.frames if f["group"] == "led"][-1]
+    assert np.isnan(first_led_frame["truth"]["leds_px"]).all()
+    assert not np.isnan(last_led_frame["truth"]["leds_px"]).any()
+
+
+def test_distractors_are_never_reported(krupa_run):
+    """The static streak, the bright patch and the 7 Hz flasher are all in view and bright, and
+    every reported feature near one of them is a true spot or marker passing by."""
+    sim, m = krupa_run
+    distractors = [sim.project_truth(sim.wMc, p) for p in sim.distractor_points]
+    assert len(distractors) == 3 and not np.isnan(distractors).any()
+    reported = 0
+    for f in sim.frames:
+        if f["detection"].features is None:
+            continue
+        truth = np.vstack([f["truth"]["spots_px"], f["truth"]["leds_px"]])
+        for p in f["detection"].features:
+            reported += 1
+            if min(np.linalg.norm(p - d) for d in distractors) < 4.0:
+                assert np.nanmin(np.linalg.norm(truth - p, axis=1)) < 2.0
+    assert reported > 1000 and m["detection_precision"] == 1.0
+
+
+def test_blink_filter_rejects_static_and_off_frequency_lights():
+    """Synthetic 50 fps sequence: spots on even frames, LEDs on odd frames, a static bright blob
+    and a light flashing at 7 Hz, all the same size and brightness."""
+    import cv2
+
+    detector = BlinkDetector(PARAMS)
+    spots = [(100, 100), (130, 90), (150, 120), (115, 135)]
+    leds = [(200, 60), (220, 70), (240, 80)]
+    static, flasher = (60, 200), (250, 200)
+    rng = np.random.default_rng(0)
+    found = {"laser": 0, "led": 0}
+    for k in range(60):
+        img = np.clip(rng.normal(90, 3, (240, 320, 3)), 0, 255).astype(np.uint8)
+        lit = spots if k % 2 == 0 else leds
+        on = [static] + ([flasher] if on_fraction(k / 50, k / 50 + 0.004, 1 / 7) > 0.5 else []) + lit
+        for u, v in on:
+            cv2.circle(img, (u, v), 3, (230, 230, 230), -1)
+        det = detector.detect(img, "laser" if k % 2 == 0 else "led")
+        if k >= 2:
+            assert det.status == "found", (k, det.status)
+            expected = np.array(spots if k % 2 == 0 else leds, float)
+            assert np.abs(np.sort(det.features, axis=0) - np.sort(expected, axis=0)).max() < 0.5
+            found[det.group] += 1
+    assert found == {"laser": 29, "led": 29}
+
+
+@pytest.mark.parametrize("depth_mm", [8.0, 10.0, 20.0, 30.0, 40.0])
+def test_cross_ratio_depth_matches_truth(krupa_run, depth_mm):
+    """The instrument held still (gains 0, J_w given) at depths from 8 to 40 mm. (At 5 mm the
+    shaft's end hides a spot from this camera, so the spot centre is lost, reported as lost.)"""
+    done, _ = krupa_run
+    q = done.q.copy()
+    q[2] += done.true_depth() - depth_mm / 1e3
+    jw = done.controller.jw_hat.reshape(-1).tolist()
+    sim = make_simulation(load("krupa_retrieval", (f"instrument.q0={q.tolist()}", f"controller.jw_px_per_rad={jw}",
+                                                   "controller.gain=0", "controller.depth_gain=0")))
+    sim.run(0.3)
+    truth = sim.true_depth()
+    assert truth == pytest.approx(depth_mm / 1e3, abs=2e-3)
+    assert sim.depth is not None
+    assert abs(sim.depth.value - truth) < 1e-3, (sim.depth.value, truth)
+    sim.close()
+
+
+def test_at_5_mm_the_occluded_pattern_is_reported_lost_not_guessed(krupa_run):
+    done, _ = krupa_run
+    q = done.q.copy()
+    q[2] += done.true_depth() - 0.005
+    sim = make_simulation(load("krupa_retrieval", (f"instrument.q0={q.tolist()}",
+                                                   f"controller.jw_px_per_rad={done.controller.jw_hat.reshape(-1).tolist()}",
+                                                   "controller.gain=0", "controller.depth_gain=0")))
+    sim.run(0.3)
+    laser = [f for f in sim.frames[2:] if f["group"] == "laser"]
+    assert all(f["detection"].features is None for f in laser) and sim.depth is None
+    np.testing.assert_array_equal(sim.q, q)
+    sim.close()
+
+
+def test_a_krupa_recording_holds_both_frame_kinds_and_the_estimates(tmp_path):
+    import collections
+
+    import rerun.chunk as rc
+
+    from surgisim.tasks import make_recorder
+
+    sc = load("krupa_retrieval")
+    recorder = make_recorder(sc, tmp_path / "k.rrd")
+    sim = make_simulation(sc, recorder=recorder)
+    sim.run(1.5)
+    recorder.close()
+    sim.close()
+    rows = collections.Counter()
+    for chunk in rc.RrdReader(str(tmp_path / "k.rrd")).stream().to_chunks():
+        rows[chunk.entity_path] += chunk.num_rows
+    for entity in ("/world/camera/laser", "/world/camera/led", "/world/camera/laser/detected",
+                   "/world/camera/laser/rejected", "/plots/stage", "/plots/jw/estimate", "/plots/jw/true",
+                   "/plots/depth/true", "/plots/centre_error/measured", "/world/laser/beams", "/events"):
+        assert rows[entity] > 0, entity
+
+
+def test_desynchronised_blinking_is_reported_lost_and_the_robot_holds_still():
+    """Lights toggling mid-exposure: every frame sees both at half, nothing blinks in step."""
+    sim = make_simulation(load("krupa_retrieval", ("lights.phase_s=0.002",)))
+    q0 = sim.q.copy()
+    m = sim.run(2.0)
+    np.testing.assert_array_equal(sim.q, q0)
+    assert all(f["detection"].features is None for f in sim.frames)
+    assert m["features_lost_frames"] >= 25
+    sim.close()
+
+
+def test_drifting_blink_clock_gives_lost_features_not_wrong_ones():
+    """A blink period 10% longer than the frames: some frames show the other group or a mix."""
+    sim = make_simulation(load("krupa_retrieval", ("lights.period_scale=1.1",)))
+    m = sim.run(3.0)
+    assert m["features_lost_frames"] > 10
+    assert m["detection_precision"] is None or m["detection_precision"] >= 0.99
+    assert np.all(np.isfinite(np.array(sim.history.q)))
+    sim.close()
