@@ -73,10 +73,12 @@ class Loop:
 
     holder_key names the scenario table of the actuated holder ("robot", "instrument");
     tool_frame the URDF link its kinematics are about (the camera, the instrument tip), chosen by
-    the scenario key frame_key.
+    the scenario key frame_key. exposure_s: how long each exposure lasts (0: an instant), for
+    lights that blink.
     """
 
-    def __init__(self, scenario: Scenario, holder_key: str, tool_frame: str, frame_key: str, recorder=None):
+    def __init__(self, scenario: Scenario, holder_key: str, tool_frame: str, frame_key: str, recorder=None,
+                 exposure_s: float = 0.0):
         sc = self.scenario = scenario
         self.dt = sc.run.physics_dt_s
         self.scene = Scene()
@@ -113,7 +115,7 @@ class Loop:
         self.rng = np.random.default_rng(sc.run.seed)
         self.acquisition = Acquisition(steps(c.latency_s, self.dt), c.noise_std, self.rng)
         self.camera_every = steps(1.0 / c.rate_hz, self.dt)
-        self.exposure_s = sc.lights.exposure_s if "lights" in sc.sections else 0.0
+        self.exposure_s = exposure_s
         self.control_every = steps(1.0 / sc.controller.rate_hz, self.dt)
         self.compute_delay = steps(sc.controller.compute_delay_s, self.dt)
 
@@ -123,6 +125,7 @@ class Loop:
         self.q = q0
         self.qdot_cmd = np.zeros(4)
         self.qdot = np.zeros(4)
+        self.last_command = np.zeros(4)   # joint rates queued at the last control step
         self._commands: deque = deque()
         self.history = History()
         self.rejected_commands = 0
@@ -221,6 +224,7 @@ class Loop:
         if not np.all(np.isfinite(qdot)):  # never let a NaN reach a joint
             qdot = np.zeros_like(qdot)
             self.rejected_commands += 1
+        self.last_command = qdot
         self._commands.append((self.n + self.compute_delay, qdot))
 
     def step(self) -> None:

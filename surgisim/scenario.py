@@ -13,6 +13,8 @@ import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 from surgisim import ROOT
 from surgisim.errors import ScenarioError
 from surgisim.fields import check_value, resolve
@@ -187,6 +189,8 @@ def _cross_check(where: str, s: Scenario) -> None:
                                 f"principal point inside the image, got {list(s.controller.intrinsics)}")
     if "laser" in s.sections and s.laser.origin_m == s.laser.aim_m:
         raise ScenarioError(f"{where}: laser.aim_m: expected a point other than laser.origin_m, got {list(s.laser.aim_m)}")
+    if s.task == "krupa":
+        _check_krupa(where, s)
     if "lights" in s.sections and s.lights.exposure_s >= 1.0 / s.camera.rate_hz:
         raise ScenarioError(f"{where}: lights.exposure_s: expected less than a camera period "
                             f"({1.0 / s.camera.rate_hz:g} s), got {s.lights.exposure_s:g}")
@@ -196,3 +200,31 @@ def _cross_check(where: str, s: Scenario) -> None:
     if s.vision.max_area_px < s.vision.min_area_px:
         raise ScenarioError(f"{where}: vision.max_area_px: expected an integer >= vision.min_area_px "
                             f"({s.vision.min_area_px}), got {s.vision.max_area_px}")
+
+
+def _check_krupa(where: str, s: Scenario) -> None:
+    """The krupa task's relations between keys."""
+    for key, rows, index, what in (("phantom.flashers", s.phantom.flashers, 2, "a frequency_hz > 0"),
+                                   ("phantom.bright_patches", s.phantom.bright_patches, 2, "a radius_m > 0")):
+        for row in rows:
+            if not row[index] > 0:
+                raise ScenarioError(f"{where}: {key}: expected rows with {what}, got {list(row)}")
+    offsets = s.instrument.led_offsets_m
+    if not offsets[0] < offsets[1] < offsets[2]:
+        raise ScenarioError(f"{where}: instrument.led_offsets_m: expected increasing distances (tip-most first), "
+                            f"got {list(offsets)}")
+    view = np.subtract(s.camera.target_m, s.camera.eye_m)
+    if np.linalg.norm(view) == 0 or np.linalg.norm(np.cross(view, [0.0, 1.0, 0.0])) < 1e-6 * np.linalg.norm(view):
+        raise ScenarioError(f"{where}: camera.target_m: expected a point away from camera.eye_m, not straight "
+                            f"along the world y axis, got {list(s.camera.target_m)}")
+    ctl = s.controller
+    if ctl.jw_px_per_rad and abs(np.linalg.det(np.reshape(ctl.jw_px_per_rad, (2, 2)))) < 1e-9:
+        raise ScenarioError(f"{where}: controller.jw_px_per_rad: expected an invertible 2x2 matrix, "
+                            f"got {list(ctl.jw_px_per_rad)}")
+    periods = ctl.identify_time_s * ctl.rate_hz
+    if abs(periods - round(periods)) > 1e-6 or round(periods) < 1:
+        raise ScenarioError(f"{where}: controller.identify_time_s: expected a whole number of control periods "
+                            f"({1.0 / ctl.rate_hz:g} s), got {ctl.identify_time_s:g}")
+    if ctl.identify_settle_s < ctl.compute_delay_s:
+        raise ScenarioError(f"{where}: controller.identify_settle_s: expected at least controller.compute_delay_s "
+                            f"({ctl.compute_delay_s:g} s), got {ctl.identify_settle_s:g}")

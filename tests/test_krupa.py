@@ -140,9 +140,11 @@ def test_a_krupa_recording_holds_both_frame_kinds_and_the_estimates(tmp_path):
         assert rows[entity] > 0, entity
 
 
-def test_desynchronised_blinking_is_reported_lost_and_the_robot_holds_still():
-    """Lights toggling mid-exposure: every frame sees both at half, nothing blinks in step."""
-    sim = make_simulation(load("krupa_retrieval", ("lights.phase_s=0.002",)))
+@pytest.mark.parametrize("phase_s", [0.002, 0.02])
+def test_desynchronised_blinking_is_reported_lost_and_the_robot_holds_still(phase_s):
+    """phase 2 ms: the lights toggle mid-exposure, every frame sees both at half; phase 20 ms:
+    lasers light the odd frames and LEDs the even ones, the opposite of what vision expects."""
+    sim = make_simulation(load("krupa_retrieval", (f"lights.phase_s={phase_s}",)))
     q0 = sim.q.copy()
     m = sim.run(2.0)
     np.testing.assert_array_equal(sim.q, q0)
@@ -151,11 +153,44 @@ def test_desynchronised_blinking_is_reported_lost_and_the_robot_holds_still():
     sim.close()
 
 
-def test_drifting_blink_clock_gives_lost_features_not_wrong_ones():
-    """A blink period 10% longer than the frames: some frames show the other group or a mix."""
-    sim = make_simulation(load("krupa_retrieval", ("lights.period_scale=1.1",)))
-    m = sim.run(3.0)
+def test_drifting_blink_clock_gives_lost_features_not_wrong_ones_and_holds_when_lost(krupa_run):
+    """A blink period 10% longer than the frames; J_w given, so every move is closed-loop."""
+    done, _ = krupa_run
+    jw = done.controller.jw_hat.reshape(-1).tolist()
+    sim = make_simulation(load("krupa_retrieval", ("lights.period_scale=1.1", f"controller.jw_px_per_rad={jw}")))
+    held = moved = 0
+    for _ in range(int(3.0 / sim.dt)):
+        sim.step()
+        if (sim.n - 1) % sim.control_every == 0:
+            if sim.centre is None:
+                np.testing.assert_array_equal(sim.last_command[:2], 0.0)
+                held += 1
+            else:
+                moved += 1
+    m = sim.metrics(1.0)
+    assert held > 10 and moved > 10
     assert m["features_lost_frames"] > 10
-    assert m["detection_precision"] is None or m["detection_precision"] >= 0.99
-    assert np.all(np.isfinite(np.array(sim.history.q)))
+    assert m["detection_precision"] >= 0.99
     sim.close()
+
+
+@pytest.mark.parametrize("override, key", [
+    ("controller.jw_px_per_rad=[1, 2, 2, 4]", "controller.jw_px_per_rad"),
+    ("phantom.flashers=[[0, 0, 0]]", "phantom.flashers"),
+    ("instrument.led_offsets_m=[0.05, 0.03, 0.01]", "instrument.led_offsets_m"),
+    ("camera.target_m=[-0.04, -0.06, 0.18]", "camera.target_m"),
+    ("controller.identify_time_s=0.01", "controller.identify_time_s"),
+])
+def test_bad_krupa_values_give_one_line(override, key):
+    from surgisim.errors import ScenarioError
+
+    with pytest.raises(ScenarioError) as info:
+        load("krupa_retrieval", (override,))
+    assert key in str(info.value) and "\n" not in str(info.value)
+
+
+def test_an_instrument_urdf_without_fibres_is_refused():
+    from surgisim.errors import ScenarioError
+
+    with pytest.raises(ScenarioError, match=r"instrument.urdf: expected links fibre_0.*missing"):
+        make_simulation(load("krupa_retrieval", ("instrument.urdf='robots/laparoscope_holder.urdf'",)))

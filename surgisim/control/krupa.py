@@ -22,6 +22,8 @@ import numpy as np
 
 from surgisim.linalg import damped_pinv
 
+STAGES = ("identify", "retrieve", "position")
+
 
 @dataclass(frozen=True)
 class KrupaParams:
@@ -58,6 +60,11 @@ class KrupaController:
         self._settled_at = 0.0               # exposure time the robot was still after a move
         self._approached = 0.0               # blind insertion so far, m
         self._depth_seen = False             # once the depth was measured, never insert blind
+
+    @property
+    def moving_axis(self) -> int | None:
+        """0 (w_x) or 1 (w_y) while an identification move is under way, else None."""
+        return None if self._move is None else self._move["axis"]
 
     def _enter(self, t: float, stage: str) -> None:
         self.stage = stage

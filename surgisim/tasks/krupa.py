@@ -11,6 +11,7 @@ true J_w by finite differences) is kept for metrics only.
 import numpy as np
 
 from surgisim.camera.acquisition import Frame
+from surgisim.errors import ScenarioError
 from surgisim.control.krupa import KrupaController, KrupaParams, Measurement
 from surgisim.linalg import damped_pinv, homogeneous
 from surgisim.runner import Loop
@@ -44,9 +45,15 @@ def segment_distance(a0: np.ndarray, a1: np.ndarray, b0: np.ndarray, b1: np.ndar
 
 
 class Krupa(Loop):
+    """The instrument on its holder, a fixed camera, blink detection and the stage machine."""
+
     def __init__(self, scenario, recorder=None):
-        super().__init__(scenario, "instrument", "tip", "instrument.urdf", recorder)
+        super().__init__(scenario, "instrument", "tip", "instrument.urdf", recorder, scenario.lights.exposure_s)
         sc = scenario
+        missing = [name for name in FIBRES + LEDS if name not in self.links]
+        if missing:
+            raise ScenarioError(f"{sc.source}: instrument.urdf: expected links {', '.join(FIBRES + LEDS)}, "
+                                f"missing {', '.join(missing)}")
         self.wMc = look_at(np.array(sc.camera.eye_m), np.array(sc.camera.target_m))
         self.lasers = [LaserPointer(self.scene, [0.0, 0.0, 1.0], [0.0, 0.0, 0.0], sc.lights.spot_radius_m)
                        for _ in FIBRES]
@@ -64,6 +71,7 @@ class Krupa(Loop):
         self.centre: Measurement | None = None
         self.depth: Measurement | None = None
         self.frames: list[dict] = []      # per delivered frame: what vision reported, and the truth
+        self.jw_true_columns: dict[int, np.ndarray] = {}  # true J_w column at each move's start
         self.jw_true_at_identification: np.ndarray | None = None
         self.stability: list[float] = []  # min eigenvalue of sym(J Jhat^-1) at laser frames (truth)
         if recorder is not None:
@@ -73,11 +81,15 @@ class Krupa(Loop):
         return self.wMc
 
     # --- the world at an exposure -------------------------------------------------------------
+    def _fibre_rays(self) -> list:
+        """(origin, unit direction) of each beam in the world, from the fibre links (truth)."""
+        return [(M[:3, 3] + 5e-4 * M[:3, 2], M[:3, 2]) for M in (self.link_pose(f) for f in FIBRES)]
+
     def _cast_fibres(self, level: float) -> list:
+        """Cast and draw the four spots at this brightness; their world points (None: no hit)."""
         spots = []
-        for laser, fibre in zip(self.lasers, FIBRES):
-            M = self.link_pose(fibre)
-            laser.set_ray(M[:3, 3] + 5e-4 * M[:3, 2], M[:3, 2])
+        for laser, (origin, direction) in zip(self.lasers, self._fibre_rays()):
+            laser.set_ray(origin, direction)
             spot = laser.update(level)
             spots.append(None if spot is None else spot.point)
         return spots
@@ -102,10 +114,12 @@ class Krupa(Loop):
         hit = self.scene.ray_cast(M[:3, 3] + 1e-4 * M[:3, 2], M[:3, 3] + 0.5 * M[:3, 2])
         return None if hit is None else float(np.linalg.norm(hit[0] - M[:3, 3]))
 
-    def true_centre_px(self) -> np.ndarray:
-        """True image spot centre: the diagonals of the true spots' projections (truth)."""
-        px = np.array([self.project_truth(self.wMc, p) if p is not None else (np.nan, np.nan)
-                       for p in (l.spot.point if l.spot else None for l in self.lasers)])
+    def true_centre_px(self, points: list | None = None) -> np.ndarray:
+        """True image spot centre: the diagonals of the true spots' projections, for the drawn
+        spots or the given world points (truth); nan when a spot is missing or out of view."""
+        if points is None:
+            points = [laser.spot.point if laser.spot else None for laser in self.lasers]
+        px = np.array([self.project_truth(self.wMc, p) if p is not None else (np.nan, np.nan) for p in points])
         if np.isnan(px).any():
             return np.full(2, np.nan)
         centre = spot_centre(px)
@@ -144,12 +158,13 @@ class Krupa(Loop):
             centre = spot_centre(det.features) if det.features is not None else None
             self.centre = Measurement(t, centre) if centre is not None else None
         else:
+            # The markers of this frame with the spot centre of the last laser frame, one frame older.
             depth = (depth_from_cross_ratio(det.features, self.centre.value, self.scenario.instrument.led_offsets_m)
                      if det.features is not None and self.centre is not None else None)
             self.depth = Measurement(t, depth) if depth is not None else None
         self.frames.append({"t": t, "group": group, "detection": det, "truth": frame.truth,
                             "centre": None if self.centre is None else self.centre.value,
-                            "depth": None if self.depth is None else self.depth.value,
+                            "depth": None if self.depth is None or group == "laser" else self.depth.value,
                             "stage": self.controller.stage})
         if group == "laser" and self.controller.jw_hat is not None:
             self.stability.append(self.stability_margin())
@@ -158,29 +173,30 @@ class Krupa(Loop):
 
     # --- control ---------------------------------------------------------------------------------
     def command(self) -> np.ndarray:
-        was_identifying = self.controller.stage == "identify"
-        if was_identifying and self.jw_true_at_identification is None:
-            self.jw_true_at_identification = self.true_jw()
         W = self.controller.command(self.t, self.control_every * self.dt, self.centre, self.depth)
+        axis = self.controller.moving_axis
+        if axis is not None and axis not in self.jw_true_columns:  # truth, for the metrics only
+            self.jw_true_columns[axis] = self.true_jw()[:, axis]
+            if len(self.jw_true_columns) == 2:
+                self.jw_true_at_identification = np.column_stack([self.jw_true_columns[0], self.jw_true_columns[1]])
         return damped_pinv(self.holder.trocar_jacobian(self.q)) @ W
 
     # --- truth for metrics -----------------------------------------------------------------------
     def true_jw(self) -> np.ndarray:
-        """True J_w (px per rad/s of w_x, w_y in the trocar frame) by central differences of the
-        true spot centre's image; the robot is put back where it was."""
+        """True J_w (px/rad: spot-centre image motion per rotation about the trocar's x, y) by
+        central differences of the true spot centre, beams cast without drawing; the robot is put
+        back where it was."""
         q0 = self.q.copy()
         Jt_inv = np.linalg.inv(self.holder.trocar_jacobian(q0))
         columns = []
         for axis in range(2):
             centres = []
             for sign in (1.0, -1.0):
-                dq = Jt_inv @ (sign * _FD_STEP * np.eye(4)[axis])
-                self.scene.set_joints(self.robot, q0 + dq)
-                self._cast_fibres(0.0)
-                centres.append(self.true_centre_px())
+                self.scene.set_joints(self.robot, q0 + Jt_inv @ (sign * _FD_STEP * np.eye(4)[axis]))
+                hits = [self.scene.ray_cast(o, o + d) for o, d in self._fibre_rays()]
+                centres.append(self.true_centre_px([None if h is None else h[0] for h in hits]))
             columns.append((centres[0] - centres[1]) / (2 * _FD_STEP))
         self.scene.set_joints(self.robot, q0)
-        self._cast_fibres(0.0)
         return np.column_stack(columns)
 
     def stability_margin(self) -> float:
@@ -196,8 +212,9 @@ class Krupa(Loop):
         if ctl.jw_hat is not None and self.jw_true_at_identification is not None:
             J = self.jw_true_at_identification
             out["jw_relative_error"] = float(np.linalg.norm(ctl.jw_hat - J) / np.linalg.norm(J))
-        if self.stability:
-            out["jw_stable"] = bool(min(self.stability) > 0)
+        margins = [x for x in self.stability if np.isfinite(x)]
+        if margins:
+            out["jw_stable"] = bool(min(margins) > 0)
         laser_frames = [f for f in self.frames if f["group"] == "laser" and not np.isnan(f["truth"]["centre_px"][0])]
         if laser_frames:
             out["final_error_px"] = float(np.linalg.norm(laser_frames[-1]["truth"]["centre_px"] - self.desired_px))
@@ -214,10 +231,10 @@ class Krupa(Loop):
 
     def detection_scores(self) -> dict:
         """Precision: the reported spots and markers that lie within MATCH_PX of a true one that
-        was lit (at least half the exposure) and in view. Recall: over the frames whose group (4
-        spots or 3 markers) was lit and wholly in view (the detector reports whole groups only),
-        the true features reported. Frames before the filter has two frames of history are left
-        out. features_lost_frames: those frames where the group was not reported."""
+        was lit (at least half the exposure) and in view. Recall: over the frames in which a group
+        (4 spots or 3 markers) was lit and wholly in view (the detector reports whole groups
+        only), the true features of those groups reported. Frames before the filter has two
+        frames of history are left out. features_lost_frames: those frames with nothing reported."""
         tp = fp = expected = found = lost = 0
         for f in self.frames[2:]:
             truth = f["truth"]
@@ -232,10 +249,11 @@ class Krupa(Loop):
                     unmatched.pop(int(np.argmin(distances)))
                     matched += 1
             tp, fp = tp + matched, fp + len(reported) - matched
-            group_px = truth["spots_px" if f["group"] == "laser" else "leds_px"]
-            if f["group"] in lit and not np.isnan(group_px).any():
-                expected += len(group_px)
-                found += matched
+            whole = [truth["spots_px" if g == "laser" else "leds_px"] for g in lit]
+            whole = [px for px in whole if not np.isnan(px).any()]
+            if whole:
+                expected += sum(len(px) for px in whole)
+                found += sum(any(np.linalg.norm(r - q) < MATCH_PX for r in reported) for px in whole for q in px)
                 lost += not reported
         return {"detection_precision": tp / (tp + fp) if tp + fp else None,
                 "detection_recall": found / expected if expected else None, "features_lost_frames": lost}

@@ -1,13 +1,14 @@
 """Recording of Krupa's instrument task: laser frames and LED frames side by side with their
 detections and rejected blobs, the stage, the spot-centre error, the depth estimate against the
-truth, J_w estimated against the true one, the lights' levels, the beams in 3D."""
+truth, J_w estimated against the true one and the stability margin min eig sym(J Jhat^-1), the
+lights' levels in each exposure, the beams in 3D."""
 import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
+from surgisim.control.krupa import STAGES
 from surgisim.viz.recording import TIMELINE, Recording, common_plots
 
-STAGES = ("identify", "retrieve", "position")
 GROUP_COLOURS = {"laser": [0, 255, 120], "led": [255, 220, 0]}
 
 
@@ -28,6 +29,8 @@ class KrupaRecorder(Recording):
                     rrb.TimeSeriesView(name="Spot centre error (px)", origin="plots/centre_error"),
                     rrb.TimeSeriesView(name="Depth (m)", origin="plots/depth"),
                     rrb.TimeSeriesView(name="J_w (px/rad)", origin="plots/jw"),
+                    rrb.TimeSeriesView(name="Stability margin", origin="plots/stability"),
+                    rrb.TimeSeriesView(name="Light levels", origin="plots/lights"),
                     common_plots(),
                 ),
                 column_shares=[2, 2, 1],
@@ -52,8 +55,13 @@ class KrupaRecorder(Recording):
         rec.log("plots/jw/estimate", rr.SeriesPoints(names=["J11", "J12", "J21", "J22"]), static=True)
         rec.log("plots/jw/true", rr.SeriesLines(names=["J11 (truth)", "J12 (truth)", "J21 (truth)", "J22 (truth)"]),
                 static=True)
+        rec.log("plots/stability", rr.SeriesLines(names="min eig sym(J Jhat^-1) (truth; > 0 converges)"),
+                static=True)
+        rec.log("plots/lights/laser", rr.SeriesLines(names="laser level", colors=GROUP_COLOURS["laser"]), static=True)
+        rec.log("plots/lights/led", rr.SeriesLines(names="LED level", colors=GROUP_COLOURS["led"]), static=True)
         self._stage = None
         self._jw_logged = False
+        self._margins = 0
 
     def frame(self, sim, frame, detection) -> None:
         rec, record = self.rec, sim.frames[-1]
@@ -72,6 +80,11 @@ class KrupaRecorder(Recording):
             self._stage = record["stage"]
             rec.log("events", rr.TextLog(f"stage: {self._stage}"))
         rec.log("plots/stage", rr.Scalars(STAGES.index(record["stage"])))
+        rec.log("plots/lights/laser", rr.Scalars(truth["laser_level"]))
+        rec.log("plots/lights/led", rr.Scalars(truth["led_level"]))
+        if len(sim.stability) > self._margins:
+            self._margins = len(sim.stability)
+            rec.log("plots/stability", rr.Scalars(sim.stability[-1]))
         if detection.status != "found":
             rec.log("events", rr.TextLog(f"{detection.group} frame: {detection.status}", level=rr.TextLogLevel.WARN))
         if detection.group == "laser":
@@ -87,9 +100,11 @@ class KrupaRecorder(Recording):
             rec.log("plots/depth/target", rr.Scalars(sim.scenario.controller.depth_target_m))
         if truth["depth_m"] is not None:
             rec.log("plots/depth/true", rr.Scalars(truth["depth_m"]))
-        if not self._jw_logged and sim.controller.jw_hat is not None and sim.jw_true_at_identification is not None:
+        if not self._jw_logged and sim.controller.jw_hat is not None:
             rec.log("plots/jw/estimate", rr.Scalars(sim.controller.jw_hat.reshape(-1)))
-            rec.log("plots/jw/true", rr.Scalars(sim.jw_true_at_identification.reshape(-1)))
-            rec.log("events", rr.TextLog(f"J_w estimated {np.round(sim.controller.jw_hat, 1).tolist()}, "
-                                         f"true {np.round(sim.jw_true_at_identification, 1).tolist()} (truth)"))
+            text = f"J_w used {np.round(sim.controller.jw_hat, 1).tolist()}"
+            if sim.jw_true_at_identification is not None:
+                rec.log("plots/jw/true", rr.Scalars(sim.jw_true_at_identification.reshape(-1)))
+                text += f", true {np.round(sim.jw_true_at_identification, 1).tolist()} (truth, at each move's start)"
+            rec.log("events", rr.TextLog(text))
             self._jw_logged = True

@@ -1,4 +1,5 @@
-"""Light sources seen by the camera: a laser pointer's spot, specular-like distractors.
+"""Light sources seen by the camera: laser spots, blinking markers, and distractors (specular
+streaks, bright tissue patches, lights flashing on their own clock).
 
 The laser is a ray from a fixed origin toward an aim point (world frame, metres). Its spot is
 where the ray first hits a collidable body (the organ, or the cavity wall around it), found by
