@@ -62,9 +62,13 @@ def cmd_run(args) -> int:
         overrides.append(f"run.duration_s={args.duration}")
     sc = scenario_mod.load(args.scenario, tuple(overrides))
     record = None if args.no_record else Path(args.record or ROOT / "recordings" / f"{sc.name}.rrd")
-    for option, path in (("--metrics", args.metrics), ("--record", args.record)):
-        if path and not Path(path).parent.is_dir():
-            raise ScenarioError(f"{option} {path}: expected a file in an existing folder")
+    if args.metrics and not Path(args.metrics).parent.is_dir():
+        raise ScenarioError(f"--metrics {args.metrics}: expected a file in an existing folder")
+    if record:
+        try:
+            record.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise ScenarioError(f"--record {record}: cannot create its folder ({exc.strerror})") from None
     recorder = make_recorder(sc, record) if record else None
     sim = make_simulation(sc, recorder=recorder)
     print(f"{sc.name}: {sc.description}", file=sys.stderr)

@@ -115,11 +115,20 @@ def test_console_script_gives_no_traceback(tmp_path):
     assert "camera.fx: expected a finite number > 0" in out.stderr
 
 
-@pytest.mark.parametrize("option", ["--metrics", "--record"])
-def test_output_paths_are_checked_before_the_run(capsys, option):
-    code = main(["run", "laparoscope_centering", option, "/nonexistent/dir/out"] + (["--no-record"] if option == "--metrics" else []))
+@pytest.mark.parametrize("option, path, message", [
+    ("--metrics", "/nonexistent/dir/m.json", "expected a file in an existing folder"),
+    ("--record", "/dev/null/x.rrd", "cannot create its folder"),
+])
+def test_output_paths_are_checked_before_the_run(capsys, option, path, message):
+    code = main(["run", "laparoscope_centering", option, path] + (["--no-record"] if option == "--metrics" else []))
     err = capsys.readouterr().err.strip().splitlines()
-    assert code == 2 and len(err) == 1 and "expected a file in an existing folder" in err[0]
+    assert code == 2 and len(err) == 1 and message in err[0]
+
+
+def test_a_recording_folder_is_created(tmp_path):
+    target = tmp_path / "new" / "folder" / "run.rrd"
+    assert main(["run", "laparoscope_centering", "--duration", "0.1", "--record", str(target)]) == 1  # too short to pass
+    assert target.stat().st_size > 0
 
 
 def test_cli_lists_scenarios(capsys):
