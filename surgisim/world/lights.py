@@ -1,13 +1,14 @@
 """Light sources seen by the camera: laser spots, blinking markers, and distractors (specular
 streaks, bright tissue patches, lights flashing on their own clock).
 
-The laser is a ray from a fixed origin toward an aim point (world frame, metres). Its spot is
+A laser is a ray (world frame, metres): fixed in space, or a fibre on the instrument. Its spot is
 where the ray first hits a collidable body (the organ, or the cavity wall around it), found by
-ray cast, and is drawn as a
-flat bright disc on the tangent plane there, lifted just enough (ray casts under its rim) that
-the curved tissue does not hide part of it. The spot's ground truth is that disc's centre, which
-lies within the lift (a fraction of a millimetre) of the surface point. Distractors are bright shapes that a plain threshold would pick
-too: a specular streak is long and thin, so a shape test rejects it.
+ray cast, and is drawn as a flat bright disc on the tangent plane there, lifted just enough (ray
+casts under its rim) that the curved tissue does not hide part of it. The spot's ground truth is that disc's centre, which
+lies within the lift (a fraction of a millimetre) of the surface point. Distractors are bright
+shapes that a plain threshold would pick too: a specular streak is long and thin (a shape test
+rejects it); a pale patch is static and a flasher keeps its own clock (the blink filter rejects
+them).
 """
 from dataclasses import dataclass
 
