@@ -116,10 +116,11 @@ class Run:
 class Lights:
     """Blink schedule of the instrument's lasers and LEDs against the camera's frames.
 
-    Lasers are on during even blink periods, LEDs during odd ones; a blink period lasts
-    period_scale camera periods and starts phase_s after the first exposure (1, 0: in step with
-    the frames, even frames lasers, odd frames LEDs). Each exposure lasts exposure_s; a light
-    that toggles during it shows at the fraction of the exposure it was on.
+    Lasers fire during even blink periods, LEDs during odd ones, each for exposure_s at the start
+    of its period; a blink period lasts period_scale camera periods and starts phase_s after the
+    first exposure (1, 0: in step with the frames, lasers lighting exactly the even exposures and
+    LEDs the odd ones). Each exposure lasts exposure_s; a light on for part of it shows at that
+    fraction of its brightness.
     """
 
     period_scale: float = num(1.0, lo=0.0, lo_open=True)

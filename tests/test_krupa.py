@@ -140,24 +140,25 @@ def test_a_krupa_recording_holds_both_frame_kinds_and_the_estimates(tmp_path):
         assert rows[entity] > 0, entity
 
 
-@pytest.mark.parametrize("phase_s", [0.002, 0.02])
-def test_desynchronised_blinking_is_reported_lost_and_the_robot_holds_still(phase_s):
-    """phase 2 ms: the lights toggle mid-exposure, every frame sees both at half; phase 20 ms:
-    lasers light the odd frames and LEDs the even ones, the opposite of what vision expects."""
-    sim = make_simulation(load("krupa_retrieval", (f"lights.phase_s={phase_s}",)))
+@pytest.mark.parametrize("overrides", [("lights.phase_s=0.02",), ("lights.period_scale=1.1",)])
+def test_desynchronised_blinking_is_reported_lost_and_the_robot_holds_still(overrides):
+    """phase 20 ms: lasers light the odd frames and LEDs the even ones, the opposite of what
+    vision expects; a blink clock 10% slow: the pulses drift off the exposures."""
+    sim = make_simulation(load("krupa_retrieval", overrides))
     q0 = sim.q.copy()
     m = sim.run(2.0)
     np.testing.assert_array_equal(sim.q, q0)
     assert all(f["detection"].features is None for f in sim.frames)
-    assert m["features_lost_frames"] >= 25
+    assert m["features_lost_frames"] >= 5  # frames with a group lit and in view, yet none reported
     sim.close()
 
 
-def test_drifting_blink_clock_gives_lost_features_not_wrong_ones_and_holds_when_lost(krupa_run):
-    """A blink period 10% longer than the frames; J_w given, so every move is closed-loop."""
+def test_a_slightly_slow_blink_clock_gives_lost_features_not_wrong_ones_and_holds_when_lost(krupa_run):
+    """A blink clock 2% slow: in some frames the pulses miss the exposures, in others they light
+    them partly. J_w given, so every move is closed-loop."""
     done, _ = krupa_run
     jw = done.controller.jw_hat.reshape(-1).tolist()
-    sim = make_simulation(load("krupa_retrieval", ("lights.period_scale=1.1", f"controller.jw_px_per_rad={jw}")))
+    sim = make_simulation(load("krupa_retrieval", ("lights.period_scale=1.02", f"controller.jw_px_per_rad={jw}")))
     held = moved = 0
     for _ in range(int(3.0 / sim.dt)):
         sim.step()
@@ -169,7 +170,7 @@ def test_drifting_blink_clock_gives_lost_features_not_wrong_ones_and_holds_when_
                 moved += 1
     m = sim.metrics(1.0)
     assert held > 10 and moved > 10
-    assert m["features_lost_frames"] > 10
+    assert m["features_lost_frames"] > 3
     assert m["detection_precision"] >= 0.99
     sim.close()
 

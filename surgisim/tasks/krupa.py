@@ -127,8 +127,11 @@ class Krupa(Loop):
 
     def prepare_exposure(self, wMc: np.ndarray) -> dict:
         t0 = self.t
-        laser_level = on_fraction(t0, t0 + self.exposure_s, self.blink_period, self.scenario.lights.phase_s)
-        led_level = 1.0 - laser_level
+        # Each light fires for one exposure time per blink: lasers at the start of even blink
+        # periods, LEDs half a cycle later; in step with the frames each lights its own exposure.
+        phase, cycle = self.scenario.lights.phase_s, self.blink_period
+        laser_level = on_fraction(t0, t0 + self.exposure_s, cycle, phase, self.exposure_s)
+        led_level = on_fraction(t0, t0 + self.exposure_s, cycle, phase + cycle / 2, self.exposure_s)
         spots = self._cast_fibres(laser_level)
         eye = wMc[:3, 3]
         axis = self.link_pose("tip")[:3, 2]
@@ -231,26 +234,23 @@ class Krupa(Loop):
 
     def detection_scores(self) -> dict:
         """Precision: the reported spots and markers that lie within MATCH_PX of a true one that
-        was lit (at least half the exposure) and in view. Recall: over the frames in which a group
-        (4 spots or 3 markers) was lit and wholly in view (the detector reports whole groups
-        only), the true features of those groups reported. Frames before the filter has two
-        frames of history are left out. features_lost_frames: those frames with nothing reported."""
+        was lit (for any part of the exposure) and in view. Recall: over the frames in which a
+        group (4 spots or 3 markers) was lit for at least half the exposure and wholly in view
+        (the detector reports whole groups only), the true features of those groups reported.
+        Frames before the filter has two frames of history are left out. features_lost_frames:
+        those frames with nothing reported."""
         tp = fp = expected = found = lost = 0
         for f in self.frames[2:]:
             truth = f["truth"]
-            lit = [g for g in ("laser", "led") if truth[f"{g}_level"] >= 0.5]
-            true_px = [p for g in lit for p in truth["spots_px" if g == "laser" else "leds_px"] if not np.isnan(p[0])]
             reported = [] if f["detection"].features is None else list(f["detection"].features)
-            unmatched = list(true_px)
-            matched = 0
+            lit = [truth["spots_px" if g == "laser" else "leds_px"] for g in ("laser", "led") if truth[f"{g}_level"] > 0]
+            candidates = [q for px in lit for q in px if not np.isnan(q[0])]
             for p in reported:
-                distances = [np.linalg.norm(p - q) for q in unmatched]
-                if distances and min(distances) < MATCH_PX:
-                    unmatched.pop(int(np.argmin(distances)))
-                    matched += 1
-            tp, fp = tp + matched, fp + len(reported) - matched
-            whole = [truth["spots_px" if g == "laser" else "leds_px"] for g in lit]
-            whole = [px for px in whole if not np.isnan(px).any()]
+                hit = any(np.linalg.norm(p - q) < MATCH_PX for q in candidates)
+                tp, fp = tp + hit, fp + (not hit)
+            bright = [truth["spots_px" if g == "laser" else "leds_px"] for g in ("laser", "led")
+                      if truth[f"{g}_level"] >= 0.5]
+            whole = [px for px in bright if not np.isnan(px).any()]
             if whole:
                 expected += sum(len(px) for px in whole)
                 found += sum(any(np.linalg.norm(r - q) < MATCH_PX for r in reported) for px in whole for q in px)

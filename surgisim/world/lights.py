@@ -49,7 +49,14 @@ def clearing_lift(scene: Scene, wMs: np.ndarray, radius: float, samples: int = 1
 
 
 class Marker:
-    """A visual-only light whose brightness is set per exposure (0: off, hidden)."""
+    """A visual-only light whose brightness is set per exposure (0: off, hidden).
+
+    The tiny renderer cannot blend a light over the tissue, so a light on for a fraction f of the
+    exposure is drawn in its colour scaled by DIM_FLOOR + (1 - DIM_FLOOR) f: from about the
+    tissue's brightness (f -> 0) to full brightness (f = 1), never darker than the tissue.
+    """
+
+    DIM_FLOOR = 0.4
 
     def __init__(self, scene: Scene, shape: str, size: tuple, rgba: tuple):
         self.scene, self.rgba = scene, np.array(rgba)
@@ -57,13 +64,14 @@ class Marker:
         self.level = 1.0
 
     def show(self, wMb: np.ndarray, level: float) -> None:
-        """Place the light at wMb, at this fraction of its full brightness."""
-        if level <= 0.0:
+        """Place the light at wMb, on for this fraction of the exposure (<= 1e-9: hidden)."""
+        if level <= 1e-9:
             self.scene.set_pose(self.body, _AWAY)
         else:
             self.scene.set_pose(self.body, wMb)
             if level != self.level:
-                self.scene.client.changeVisualShape(self.body, -1, rgbaColor=[*(self.rgba[:3] * level), 1.0])
+                scale = self.DIM_FLOOR + (1.0 - self.DIM_FLOOR) * level
+                self.scene.client.changeVisualShape(self.body, -1, rgbaColor=[*(self.rgba[:3] * scale), 1.0])
         self.level = level
 
 
@@ -114,16 +122,19 @@ class LaserPointer:
         return self.spot
 
 
-def on_fraction(t0: float, t1: float, period: float, phase: float = 0.0) -> float:
-    """Fraction of [t0, t1] (s) that a square wave is on: on during the first half of each period
-    counted from phase. At the instant t0 when t1 == t0."""
+def on_fraction(t0: float, t1: float, period: float, phase: float = 0.0, on_s: float | None = None) -> float:
+    """Fraction of [t0, t1] (s) that a pulse train is on: on for on_s (half the period by default)
+    from the start of each period, periods counted from phase. At the instant t0 when t1 == t0."""
+    on_s = period / 2 if on_s is None else on_s
+
     def on_time(t):
         n, r = divmod(t - phase, period)
-        return n * period / 2 + min(r, period / 2)
+        return n * on_s + min(r, on_s)
 
     if t1 <= t0:
-        return 1.0 if (t0 - phase) % period < period / 2 else 0.0
-    return (on_time(t1) - on_time(t0)) / (t1 - t0)
+        return 1.0 if (t0 - phase) % period < on_s else 0.0
+    fraction = (on_time(t1) - on_time(t0)) / (t1 - t0)
+    return 0.0 if fraction < 1e-9 else min(fraction, 1.0)  # no rounding residue either way
 
 
 def _drop_on_surface(scene: Scene, x: float, y: float, heading: float = 0.0) -> np.ndarray | None:
