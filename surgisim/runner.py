@@ -36,11 +36,11 @@ from surgisim.world.scene import Lighting, Scene
 
 @dataclass
 class History:
-    """Per processed frame (times are exposure times, s) and per control step (times after it)."""
+    """Per processed frame (times are exposure times, s), and the joint state reached after each
+    control step."""
 
     frame_t: list = field(default_factory=list)
     wMc: list = field(default_factory=list)           # camera pose at the exposure (truth)
-    control_t: list = field(default_factory=list)
     q: list = field(default_factory=list)
     qdot: list = field(default_factory=list)
 
@@ -85,8 +85,7 @@ class Loop:
         ph = sc.phantom
         self.wMo = homogeneous(rpy_matrix([0.0, 0.0, math.radians(ph.yaw_deg)]), ph.position_m)
         with loading(sc.source, "phantom.organ_mesh"):
-            self.organ_body = self.scene.load_textured_mesh(resolve(ph.organ_mesh), resolve(ph.organ_texture),
-                                                            self.wMo, collide=True)
+            self.scene.load_textured_mesh(resolve(ph.organ_mesh), resolve(ph.organ_texture), self.wMo, collide=True)
         with loading(sc.source, "phantom.cavity_mesh"):
             self.scene.load_textured_mesh(resolve(ph.cavity_mesh), resolve(ph.cavity_texture), self.wMo, collide=True)
         self._add_distractors()
@@ -112,8 +111,7 @@ class Loop:
         self.intrinsics = Intrinsics(c.fx, c.fy, c.cx, c.cy, c.width, c.height)
         self.projection = column_major(gl_projection(self.intrinsics, c.near_m, c.far_m))
         self.lighting = Lighting()
-        self.rng = np.random.default_rng(sc.run.seed)
-        self.acquisition = Acquisition(steps(c.latency_s, self.dt), c.noise_std, self.rng)
+        self.acquisition = Acquisition(steps(c.latency_s, self.dt), c.noise_std, np.random.default_rng(sc.run.seed))
         self.camera_every = steps(1.0 / c.rate_hz, self.dt)
         self.exposure_s = exposure_s
         self.control_every = steps(1.0 / sc.controller.rate_hz, self.dt)
@@ -121,7 +119,6 @@ class Loop:
 
         self.recorder = recorder
         self.n = 0
-        self.frames_exposed = 0
         self.q = q0
         self.qdot_cmd = np.zeros(4)
         self.qdot = np.zeros(4)
@@ -212,7 +209,6 @@ class Loop:
         truth = self.prepare_exposure(wMc)
         truth["wMc"] = wMc
         self.acquisition.expose(self.n, self.render(wMc), truth)
-        self.frames_exposed += 1
 
     def _deliver(self, frame: Frame) -> None:
         self.history.frame_t.append(frame.step * self.dt)
@@ -244,7 +240,6 @@ class Loop:
         control_step = self.n % self.control_every == 0
         self.n += 1
         if control_step:  # the state reached at the end of this step, stamped with its time
-            self.history.control_t.append(self.t)
             self.history.q.append(self.q.copy())
             self.history.qdot.append(self.qdot.copy())
             if self.recorder is not None:

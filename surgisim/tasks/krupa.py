@@ -94,23 +94,24 @@ class Krupa(Loop):
             spots.append(None if spot is None else spot.point)
         return spots
 
-    def visible(self, wP: np.ndarray, slack: float = 5e-4) -> bool:
+    def visible(self, wP: np.ndarray, wMtip: np.ndarray, slack: float = 5e-4) -> bool:
         """True when neither the tissue (ray cast) nor the instrument's shaft (a cylinder of
-        SHAFT_RADIUS from the tip back SHAFT_LENGTH) lies between the camera and wP (truth)."""
+        SHAFT_RADIUS from the tip wMtip back SHAFT_LENGTH) lies between the camera and wP (truth)."""
         eye = self.wMc[:3, 3]
         hit = self.scene.ray_cast(eye, wP + (wP - eye) * 1e-3)
         if hit is not None and np.linalg.norm(hit[0] - eye) < np.linalg.norm(wP - eye) - slack:
             return False
-        M = self.link_pose("tip")
-        return segment_distance(eye, wP, M[:3, 3], M[:3, 3] - SHAFT_LENGTH * M[:3, 2]) > SHAFT_RADIUS
+        tip = wMtip[:3, 3]
+        return segment_distance(eye, wP, tip, tip - SHAFT_LENGTH * wMtip[:3, 2]) > SHAFT_RADIUS
 
-    def _truth_px(self, points: list) -> np.ndarray:
-        return np.array([self.project_truth(self.wMc, p) if p is not None and self.visible(p) else (np.nan, np.nan)
-                         for p in points])
+    def _truth_px(self, points: list, wMtip: np.ndarray) -> np.ndarray:
+        return np.array([self.project_truth(self.wMc, p) if p is not None and self.visible(p, wMtip)
+                         else (np.nan, np.nan) for p in points])
 
-    def true_depth(self) -> float | None:
-        """Distance (m) from the tip along the shaft axis to the tissue (truth)."""
-        M = self.link_pose("tip")
+    def true_depth(self, M: np.ndarray | None = None) -> float | None:
+        """Distance (m) from the tip (pose M, the current one by default) along the shaft axis to
+        the tissue (truth)."""
+        M = self.link_pose("tip") if M is None else M
         hit = self.scene.ray_cast(M[:3, 3] + 1e-4 * M[:3, 2], M[:3, 3] + 0.5 * M[:3, 2])
         return None if hit is None else float(np.linalg.norm(hit[0] - M[:3, 3]))
 
@@ -134,7 +135,8 @@ class Krupa(Loop):
         led_level = on_fraction(t0, t0 + self.exposure_s, cycle, phase + cycle / 2, self.exposure_s)
         spots = self._cast_fibres(laser_level)
         eye = wMc[:3, 3]
-        axis = self.link_pose("tip")[:3, 2]
+        wMtip = self.link_pose("tip")
+        axis = wMtip[:3, 2]
         led_points = []
         for led, name in zip(self.leds, LEDS):
             p = self.link_pose(name)[:3, 3]
@@ -147,9 +149,9 @@ class Krupa(Loop):
             x = x / np.linalg.norm(x) if np.linalg.norm(x) > 1e-9 else np.array([1.0, 0.0, 0.0])
             led.show(homogeneous(np.column_stack([x, np.cross(towards, x), towards]), billboard), led_level)
             led_points.append(billboard)
-        return {"laser_level": laser_level, "led_level": led_level, "spots_px": self._truth_px(spots),
-                "leds_px": self._truth_px(led_points), "centre_px": self.true_centre_px(),
-                "depth_m": self.true_depth(), "flashers_px": self._truth_px([f.point for f in self.flashers])}
+        return {"laser_level": laser_level, "led_level": led_level, "spots_px": self._truth_px(spots, wMtip),
+                "leds_px": self._truth_px(led_points, wMtip), "centre_px": self.true_centre_px(),
+                "depth_m": self.true_depth(wMtip), "flashers_px": self._truth_px([f.point for f in self.flashers], wMtip)}
 
     # --- perception ----------------------------------------------------------------------------
     def process(self, frame: Frame) -> None:

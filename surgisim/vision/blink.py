@@ -70,7 +70,7 @@ class BlinkDetector:
         was = g2 - g1
         accepted, rejected = [], []
         for b in bright_blobs(on, p.diff_threshold):
-            shaped = p.min_area_px <= b.area <= p.max_area_px and b.elongation <= p.max_elongation and not b.clipped
+            shaped = b.fits(p.min_area_px, p.max_area_px, p.max_elongation)
             reach = int(np.ceil(np.sqrt(b.area / np.pi))) + p.max_motion_px
             u, v = int(round(b.u)), int(round(b.v))
             window = was[max(v - reach, 0):v + reach + 1, max(u - reach, 0):u + reach + 1]

@@ -39,6 +39,10 @@ class Blob:
     def uv(self) -> np.ndarray:
         return np.array([self.u, self.v])
 
+    def fits(self, min_area_px: int, max_area_px: int, max_elongation: float) -> bool:
+        """The area and shape tests a spot or marker must pass, and not cut by the border."""
+        return min_area_px <= self.area <= max_area_px and self.elongation <= max_elongation and not self.clipped
+
 
 @dataclass(frozen=True)
 class SpotDetection:
@@ -85,8 +89,7 @@ def detect_spot(rgb: np.ndarray, params: SpotDetectorParams) -> SpotDetection:
     grey = cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY)
     accepted, rejected = [], []
     for b in bright_blobs(grey, params.threshold):
-        ok = (params.min_area_px <= b.area <= params.max_area_px and b.elongation <= params.max_elongation
-              and not b.clipped)
+        ok = b.fits(params.min_area_px, params.max_area_px, params.max_elongation)
         (accepted if ok else rejected).append(b)
     if len(accepted) == 1:
         return SpotDetection(accepted[0], tuple(rejected), "found")
