@@ -52,6 +52,21 @@ def test_repetitive_control_is_three_times_better_than_proportional_after_learni
     assert proportional["residual_ratio"] >= 3 * repetitive["residual_ratio"]
 
 
+@pytest.mark.parametrize("seed", [1, 2])
+def test_repetitive_control_learns_within_three_periods_for_other_seeds(seed):
+    """Other breathing draws (phase, drift, amplitude per cycle) and image noise: the same bound."""
+    from surgisim.scenario import load
+    from surgisim.tasks import make_simulation
+
+    sim = make_simulation(load(SCENARIO, (f"run.seed={seed}",)))
+    try:
+        metrics = sim.run()
+    finally:
+        sim.close()
+    assert metrics["periods_to_converge"] is not None and metrics["periods_to_converge"] <= 3
+    assert metrics["residual_ratio"] <= 0.1 and metrics["features_lost_frames"] == 0
+
+
 def test_identified_jacobian_and_chain(repetitive):
     assert repetitive["jacobian_relative_error"] < 0.15
     assert repetitive["tip_arc_error_m"] < 1e-9                    # the Gauss chain is the arc

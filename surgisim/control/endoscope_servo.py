@@ -16,10 +16,11 @@ over the encoder change of motor i.
 
 Servo: e = s* - s (px), q_dot = gain J_hat^-1 (e + u_rep) (rad/s), u_rep = 0 in "proportional"
 mode and control/repetitive.py's output in "repetitive" mode, with the breathing period estimated
-online from the disturbance the controller can infer, d = s - J_hat (encoders - encoders at the
-servo's start), the nominal period until it shows. A lost patch: the setpoint holds and the
-repetitive memory records e = 0. With a backlash calibration b > 0 the setpoint goes through
-control/backlash_inverse.py.
+online from the disturbance the controller can infer, d = s - J_hat (p - p at the servo's
+start), p the motor positions the cables are believed to transmit (the encoders through a play
+operator of the calibrated backlash width: the inverse deadband's jumps are not bending), the
+nominal period until it shows. A lost patch: the setpoint holds and the repetitive memory
+records e = 0. With compensation on, the setpoint goes through control/backlash_inverse.py.
 """
 from collections import deque
 from dataclasses import dataclass
@@ -28,6 +29,7 @@ import numpy as np
 
 from surgisim.control.backlash_inverse import BacklashInverse
 from surgisim.control.repetitive import RepetitiveController, estimate_period
+from surgisim.kinematics.transmission import Backlash
 
 MIN_STEP_PX = 2.0       # an identification step must move the image at least this much
 MAX_CONDITION = 50.0    # ... and the two columns must not be nearly parallel
@@ -40,7 +42,8 @@ REVERSAL_TOLERANCE = 0.002   # rad of motor: the compensation's hysteresis (abou
 class ServoParams:
     """mode "proportional" or "repetitive"; gain 1/s; desired_px (u, v); period_s T; repetitive
     gain k_r, Q taps, lead (control periods); the nominal and admissible breathing periods (s);
-    backlash_rad the compensation's b (0: none); identification preload_rad, step_rad, settle_s."""
+    backlash_rad the calibrated backlash b (rad of motor), compensate whether the setpoints go through the
+    inverse deadband; identification preload_rad, step_rad, settle_s."""
 
     mode: str
     gain: float
@@ -52,6 +55,7 @@ class ServoParams:
     nominal_period_s: float
     period_range_s: tuple
     backlash_rad: float
+    compensate: bool
     preload_rad: float
     step_rad: float
     settle_s: float
@@ -62,7 +66,8 @@ class EndoscopeServo:
         self.p = params
         self.q_cmd = np.array(q0, dtype=float)
         self.compensation = (BacklashInverse(params.backlash_rad, REVERSAL_TOLERANCE, q0)
-                             if params.backlash_rad > 0 else None)
+                             if params.compensate else None)
+        self.play = Backlash(np.full(2, params.backlash_rad), q0)   # the believed transmitted motor positions
         self.uv: np.ndarray | None = None
         self.encoders = np.array(q0, dtype=float)
         self.samples: dict = {}                 # stage -> (uv, encoders) at its end
@@ -81,6 +86,7 @@ class EndoscopeServo:
         """A delivered frame's tracked pixel (None when lost) and its encoders (rad)."""
         self.uv = None if uv is None else np.asarray(uv, dtype=float)
         self.encoders = np.asarray(encoders, dtype=float)
+        self.transmitted = self.play(self.encoders)
 
     def _identify(self, t: float) -> None:
         """Advance the identification schedule at time t (s since the start)."""
@@ -127,12 +133,12 @@ class EndoscopeServo:
     def _servo(self) -> None:
         p = self.p
         if self.encoders_ref is None:
-            self.encoders_ref = self.encoders.copy()
+            self.encoders_ref = self.transmitted.copy()
         if self.uv is None:
             e = np.zeros(2)
         else:
             e = np.asarray(p.desired_px) - self.uv
-            self.disturbance.append(self.uv - self.J_hat @ (self.encoders - self.encoders_ref))
+            self.disturbance.append(self.uv - self.J_hat @ (self.transmitted - self.encoders_ref))
         if p.mode == "repetitive":
             self.period_estimate_s = estimate_period(np.array(self.disturbance), p.period_s, *p.period_range_s) \
                 if len(self.disturbance) > 2 else None

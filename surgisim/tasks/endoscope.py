@@ -87,7 +87,7 @@ class Endoscope:
         self.controller = EndoscopeServo(ServoParams(
             ctl.mode, ctl.gain, tuple(self.desired_px), period, ctl.repetitive_gain, ctl.q_taps, ctl.lead_frames,
             1.0 / ctl.breathing_hz, (ctl.period_min_s, ctl.period_max_s),
-            ctl.backlash_rad if ctl.backlash_compensation == "on" else 0.0,
+            ctl.backlash_rad, ctl.backlash_compensation == "on",
             ctl.identify_preload_rad, ctl.identify_step_rad, ctl.identify_settle_s), self.motors)
         self.tracker: PatchTracker | None = None
         self.rP: np.ndarray | None = None          # the target in the organ's rest frame (truth)
