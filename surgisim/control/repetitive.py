@@ -15,9 +15,9 @@ Before N samples have passed, u = 0. Samples are pixels; k_r dimensionless.
 
 Period: the lag L in [min, max] at which the normalised correlation of the signal's last L
 samples with the L before them (each channel's mean over those 2 L removed, channels summed:
-the newest data only, so that what came before the rhythm settled does not bias it) has its highest interior local maximum above
-min_correlation, refined by a parabola; None until such a peak shows (the caller falls back on
-a nominal period).
+the newest data only, so that what came before the rhythm settled does not bias it) has its
+highest interior local maximum above min_correlation, refined by a parabola; None until such a
+peak shows (the caller falls back on a nominal period).
 """
 from collections import deque
 
