@@ -36,6 +36,7 @@ MAX_CONDITION = 50.0    # ... and the two columns must not be nearly parallel
 STAGES = ("hold", "preload_1", "step_1", "preload_2", "step_2")
 RAMP_FRACTION = 0.5          # each identification move ramps over this part of its stage (the tracker follows)
 REVERSAL_TOLERANCE = 0.002   # rad of motor: the compensation's hysteresis (about 0.2 degrees of bending)
+PERIOD_REFRESH = 5           # servo periods between period estimates (0.2 s at 25 Hz: a breath takes 3-5 s)
 
 
 @dataclass(frozen=True)
@@ -79,6 +80,7 @@ class EndoscopeServo:
         self.disturbance: deque = deque(maxlen=2 * max_period)   # d (px) per servo period
         self.encoders_ref: np.ndarray | None = None
         self.period_estimate_s: float | None = None
+        self._servo_steps = 0
         self.u_rep = np.zeros(2)
         self.failure = ""
 
@@ -140,8 +142,10 @@ class EndoscopeServo:
             e = np.asarray(p.desired_px) - self.uv
             self.disturbance.append(self.uv - self.J_hat @ (self.transmitted - self.encoders_ref))
         if p.mode == "repetitive":
-            self.period_estimate_s = estimate_period(np.array(self.disturbance), p.period_s, *p.period_range_s) \
-                if len(self.disturbance) > 2 else None
+            if self._servo_steps % PERIOD_REFRESH == 0:
+                self.period_estimate_s = estimate_period(np.array(self.disturbance), p.period_s,
+                                                         *p.period_range_s) if len(self.disturbance) > 2 else None
+            self._servo_steps += 1
             period = self.period_estimate_s or p.nominal_period_s
             self.u_rep = self.repetitive.update(e, int(round(period / p.period_s)))
         if self.uv is not None:
