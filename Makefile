@@ -18,7 +18,7 @@ test: $(STAMP)
 	$(BIN)/python -m pytest -q
 
 bench: $(STAMP)
-	$(BIN)/surgisim bench laparoscope_centering krupa_retrieval uncalibrated_reach alignment_task berry_navigation breathing_laparoscope endoscope_breathing --output bench-results.json
+	$(BIN)/surgisim bench laparoscope_centering krupa_retrieval uncalibrated_reach alignment_task berry_navigation breathing_laparoscope endoscope_breathing heart_tracking --output bench-results.json
 
 clean:
 	rm -rf $(VENV) recordings bench-results.json

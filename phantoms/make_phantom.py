@@ -1,8 +1,10 @@
 """Generate the abdominal phantom: a liver-like organ mesh in a cavity, with tissue textures.
 
 Run from the repository root: ``python phantoms/make_phantom.py``. Writes, next to this file,
-``liver.obj`` + ``liver_texture.png`` (about 6k triangles) and ``cavity.obj`` +
-``cavity_texture.png``. Deterministic (fixed seed), so the committed files can be regenerated.
+``liver.obj`` + ``liver_texture.png`` (about 6k triangles), ``cavity.obj`` +
+``cavity_texture.png``, and a small heart (``heart.obj`` + ``heart_texture.png``, about 1.2k
+triangles: cheap enough for a 500 Hz camera). Deterministic (fixed seeds), so the committed
+files can be regenerated.
 
 Frames and units: phantom frame o, metres, z up. The organ's base lies on z = 0 and its top at
 about z = 0.035; the cavity is a bowl around it whose floor is slightly below z = 0.
@@ -60,6 +62,17 @@ def liver_surface(n_theta=50, n_phi=60):
     z = c * r * np.cos(T) * (1.0 + 0.35 * np.sin(T) * np.cos(P))
     z = np.where(z < 0, 0.15 * z, z)  # flattened base resting on z = 0
     return np.stack([x, y, z - z.min()], axis=-1)
+
+
+def heart_surface(n_theta=18, n_phi=36):
+    """A heart's anterior wall as a dome: the upper half of an ellipsoid (5 x 4 x 3 cm semi-axes)
+    with gentle bulges, its base on z = 0."""
+    a, b, c = 0.05, 0.04, 0.03
+    th = np.linspace(0.0, np.pi / 2, n_theta + 1)
+    ph = np.linspace(0.0, 2 * np.pi, n_phi, endpoint=False)
+    T, P = np.meshgrid(th, ph, indexing="ij")
+    r = 1.0 + 0.04 * np.sin(2 * T) * np.cos(3 * P + 0.5)
+    return np.stack([a * r * np.sin(T) * np.cos(P), b * r * np.sin(T) * np.sin(P), c * r * np.cos(T)], axis=-1)
 
 
 def bowl_surface(n_theta=10, n_phi=24):
@@ -147,7 +160,15 @@ def main():
     write_obj(HERE / "cavity.obj", bverts, bfaces, planar_uv(bverts, 3.0), "cavity_texture.png")
     cv2.imwrite(str(HERE / "cavity_texture.png"),
                 tissue_texture(256, (80, 90, 140), (60, 60, 110), 15, RNG))
-    print(f"liver: {len(verts)} vertices, {len(faces)} triangles; cavity: {len(bfaces)} triangles")
+    rng_heart = np.random.default_rng(11)   # its own stream: the liver and cavity files stay as they were
+    heart = heart_surface()
+    hverts, hfaces = grid_mesh(heart, close_first=True, close_last=False)
+    hfaces = orient_outward(hverts, hfaces)
+    write_obj(HERE / "heart.obj", hverts, hfaces, planar_uv(hverts, 1.0), "heart_texture.png")
+    cv2.imwrite(str(HERE / "heart_texture.png"),
+                tissue_texture(256, (45, 45, 135), (90, 160, 200), 12, rng_heart))
+    print(f"liver: {len(verts)} vertices, {len(faces)} triangles; cavity: {len(bfaces)} triangles; "
+          f"heart: {len(hfaces)} triangles")
 
 
 if __name__ == "__main__":

@@ -26,6 +26,9 @@ ALIGNMENT = ("stage_errors_px", "max_stage_error_px", "final_error_px", "maintai
 BREATHING = ("mode", "predictor", "rms_disturbance_px", "rms_residual_px", "residual_ratio", "rms_disturbance_mm",
              "rms_residual_mm", "residual_ratio_mm", "prediction_rms_px", "prediction_rms_mm", "freq_error_hz",
              "settle_s") + COMMON
+HEART = ("mode", "predictor", "rms_disturbance_mm", "rms_residual_mm", "residual_ratio", "prediction_rms_mm",
+         "freq_error_hz", "step_residual_ratio", "recovery_time_s", "spot_to_target_rms_mm", "settle_s",
+         "final_stage") + COMMON
 #: Closed-form free-camera tasks (no rendering, no holder).
 VISP_FOUR_POINTS = ("iterations_constant", "iterations_adaptive", "iterations_best", "best_gain_max",
                     "peak_speed_mps", "peak_rate_radps", "best_peak_speed_mps", "best_peak_rate_radps", "wall_time_s")

@@ -33,7 +33,7 @@ from surgisim.kinematics.rcm import SHAFT_LINK, FulcrumHolder, fulcrum_error
 from surgisim.linalg import homogeneous, rpy_matrix
 from surgisim.scenario import Scenario
 from surgisim.sections import TASKS
-from surgisim.world.lights import Flasher, Placed, add_bright_patch, add_specular_highlight
+from surgisim.world.lights import Flasher, Placed, add_bright_patch, add_patch, add_specular_highlight
 from surgisim.world.phantom import MovingOrgan, motion_from_section
 from surgisim.world.scene import Lighting, Scene
 
@@ -128,6 +128,7 @@ class Loop:
         self.shaft_link = self.links[SHAFT_LINK]
         self.time_constant = cfg.time_constant_s
         self.accel_limit = np.array(cfg.accel_limit) if cfg.accel_limit else np.full(4, np.inf)
+        self.velocity_limit = np.array(cfg.velocity_limit) if cfg.velocity_limit else self.holder.velocity_limit
         q0 = np.array(cfg.q0)
         if np.any(q0 < self.holder.lower) or np.any(q0 > self.holder.upper):
             raise ScenarioError(f"{sc.source}: {holder_key}.q0: expected values within the joint limits "
@@ -173,6 +174,17 @@ class Loop:
             flasher = Flasher.on_surface(self.scene, x, y, hz)
             self._placed(flasher and Placed(flasher.marker.body, flasher.wMb), "phantom.flashers", x, y)
             self.flashers.append(flasher)
+
+    def add_target_mark(self) -> np.ndarray:
+        """The [target] table's painted mark, moving with the organ; its centre in the organ's rest
+        frame (homogeneous, truth)."""
+        target = self.scenario.target
+        placed = add_patch(self.scene, *target.position_m, target.radius_m, (*target.rgb, 1.0))
+        if placed is None:
+            raise ScenarioError(f"{self.scenario.source}: target.position_m: expected a point above the phantom, "
+                                f"got {list(target.position_m)}")
+        self.organ.attach(placed.body, placed.wMb)
+        return np.linalg.inv(self.wMo) @ placed.wMb[:, 3]
 
     def _placed(self, placed: Placed | None, key: str, x: float, y: float) -> tuple[int, np.ndarray]:
         if placed is None:
@@ -265,7 +277,7 @@ class Loop:
         if self.n % self.control_every == 0:
             self._control()
         while self._commands and self._commands[0][0] <= self.n:
-            self.qdot_cmd = saturate(self._commands.popleft()[1], self.holder.velocity_limit)
+            self.qdot_cmd = saturate(self._commands.popleft()[1], self.velocity_limit)
         qdot = respond(self.qdot, self.qdot_cmd, self.dt, self.time_constant, self.accel_limit)
         self.q, self.qdot = integrate(self.q, qdot, self.dt, self.holder.lower, self.holder.upper)
         self.scene.set_joints(self.robot, self.q)

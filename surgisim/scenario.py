@@ -390,5 +390,6 @@ CHECKS = {"centering": (_check_loop,), "krupa": (_check_loop, _check_fixed_camer
           "uncalibrated": (_check_loop, _check_uncalibrated),
           "alignment": (_check_loop, _check_fixed_camera, _check_uncalibrated),
           "breathing": (_check_loop, _check_breathing),
+          "heart": (_check_loop, _check_fixed_camera, _check_krupa),
           "visp_four_points": (_check_points, _check_gains), "discrete_delay": (_check_points,),
           "berry": (_check_berry,), "endoscope": (_check_endoscope,)}

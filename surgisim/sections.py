@@ -21,6 +21,7 @@ class Holder:
     q0: tuple = vector([0.0, 0.0, 0.07, 0.0], n=4)  # trocar_pitch rad, trocar_yaw rad, insertion m, roll rad
     time_constant_s: float = num(0.0, lo=0.0)      # the drives' velocity response (0: ideal)
     accel_limit: tuple = vector([], n=4, lo=0.0)   # per joint, rad/s^2 or m/s^2; empty: unlimited
+    velocity_limit: tuple = vector([], n=4, lo=1e-9)  # per joint, rad/s or m/s; empty: the URDF's
 
 
 @dataclass(frozen=True)
@@ -289,6 +290,25 @@ class CompensationController(Timing):
     time_constant_s: float = num(0.0, lo=0.0)            # the drives' lag the controller believes, s
 
 
+@dataclass(frozen=True)
+class Tracking:
+    """The heart task: from start_s on (once Krupa's stages have positioned the instrument) the
+    compensator (control/compensation.py) keeps the tip where it is then relative to the target
+    mark; mode, predictor, gain (1/s) and the nominal rates (Hz) as the breathing task's
+    [controller]; the harmonic bank's harmonics and process noise; the lead of the prediction is
+    controller.compute_delay_s + time_constant_s."""
+
+    mode: str = choice("predictive", "feedback", "predictive")
+    predictor: str = choice("harmonic", "harmonic", "repetitive", "last_sample")
+    gain: float = num(30.0, lo=0.0, lo_open=True)
+    breathing_hz: float = num(0.25, lo=0.0)
+    heart_hz: float = num(1.2, lo=0.0)
+    start_s: float = num(1.5, lo=0.0)
+    harmonics: tuple = vector([3, 6], n=2, lo=1)              # the bank's breathing and heart harmonics
+    process_std: tuple = vector([5e-5, 4.5e-4], n=2, lo=0.0)  # their random walks, m/sqrt(s)
+    time_constant_s: float = num(0.0, lo=0.0)                # the drives' lag the controller believes, s
+
+
 SQUARE_M = [[-0.1, -0.1, 0.0], [0.1, -0.1, 0.0], [0.1, 0.1, 0.0], [-0.1, 0.1, 0.0]]
 
 
@@ -478,6 +498,9 @@ TASKS = {
                        "controller": Controller, "run": Run}, metrics.CENTERING),
     "krupa": Task({"instrument": Instrument, "camera": FixedCamera, "phantom": Phantom, "lights": Lights,
                    "vision": BlinkVision, "controller": KrupaController, "run": Run}, metrics.KRUPA),
+    "heart": Task({"instrument": Instrument, "camera": FixedCamera, "phantom": Phantom, "motion": OrganMotion,
+                   "lights": Lights, "vision": BlinkVision, "target": TargetMark, "target_vision": TargetVision,
+                   "controller": KrupaController, "tracking": Tracking, "run": Run}, metrics.HEART),
     "uncalibrated": Task({"robot": Robot, "camera": Camera, "phantom": Phantom, "laser": Laser, "vision": Vision,
                           "controller": ReachController, "run": Run}, metrics.UNCALIBRATED),
     "alignment": Task({"instrument": Instrument, "camera": FixedCamera, "phantom": Phantom, "marks": Marks,

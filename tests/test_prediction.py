@@ -16,6 +16,7 @@ import pytest
 
 from surgisim.prediction.baselines import LastSample, Repetitive
 from surgisim.prediction.flc import BREATHING, HEART, butterworth, filter_step
+from surgisim.prediction.period import AutocorrelationTracker
 from surgisim.prediction.harmonic import HarmonicPredictor, OscillatorBank
 
 DT = 1 / 500
@@ -53,12 +54,14 @@ def settled_at(t: np.ndarray, estimate: np.ndarray, truth: np.ndarray, tol: floa
     return float(t[off[-1] + 1] - t[0]) if off[-1] + 1 < t.size else np.inf
 
 
-@pytest.fixture(scope="module", params=[(0, 3), (1, 2)], ids=["seed0-cos6", "seed1-cos4"])
+@pytest.fixture(scope="module", params=[(0, 3, "wflc"), (1, 2, "wflc"), (0, 3, "autocorrelation")],
+                ids=["seed0-cos6", "seed1-cos4", "seed0-cos6-autocorrelation"])
 def run(request):
-    seed, n = request.param
+    seed, n, tracking = request.param
     t, truth, z, rate = motion(seed, n)
     bands = (replace(BREATHING, f0_hz=0.28), replace(HEART, f0_hz=1.0))
-    predictor = HarmonicPredictor(OscillatorBank(), bands, DT)
+    trackers = [AutocorrelationTracker(b, DT) for b in bands] if tracking == "autocorrelation" else None
+    predictor = HarmonicPredictor(OscillatorBank(), bands, DT, trackers)
     last, repetitive = LastSample(), Repetitive(DT, max_period_s=1 / HEART.f_min_hz)
     omegas = np.zeros((t.size, 2))
     kf, base = np.zeros((t.size, len(HORIZONS_S))), np.zeros((t.size, 2, len(HORIZONS_S)))

@@ -5,8 +5,9 @@ import numpy as np
 import pytest
 
 from surgisim.control.backlash_inverse import BacklashInverse
-from surgisim.control.repetitive import RepetitiveController, estimate_period
+from surgisim.control.repetitive import RepetitiveController
 from surgisim.kinematics.transmission import Backlash
+from surgisim.prediction.period import estimate_period
 
 DT = 0.04   # 25 Hz
 

@@ -28,8 +28,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from surgisim.control.backlash_inverse import BacklashInverse
-from surgisim.control.repetitive import RepetitiveController, estimate_period
+from surgisim.control.repetitive import RepetitiveController
 from surgisim.kinematics.transmission import Backlash
+from surgisim.prediction.period import estimate_period
 
 MIN_STEP_PX = 2.0       # an identification step must move the image at least this much
 MAX_CONDITION = 50.0    # ... and the two columns must not be nearly parallel

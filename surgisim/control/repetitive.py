@@ -13,11 +13,7 @@ plug-in repetitive control): z^lead cancels T's phase at the breathing harmonics
 loop delay plus 1 / gain for an integrating loop), and Q cuts learning where it cannot cancel.
 Before N samples have passed, u = 0. Samples are pixels; k_r dimensionless.
 
-Period: the lag L in [min, max] at which the normalised correlation of the signal's last L
-samples with the L before them (each channel's mean over those 2 L removed, channels summed:
-the newest data only, so that what came before the rhythm settled does not bias it) has its
-highest interior local maximum above min_correlation, refined by a parabola; None until such a
-peak shows (the caller falls back on a nominal period).
+Period: prediction/period.py estimate_period, on the disturbance the controller infers.
 """
 from collections import deque
 
@@ -30,29 +26,6 @@ def hann_taps(n: int) -> np.ndarray:
         raise ValueError(f"expected an odd number of taps, got {n}")
     w = np.hanning(n + 2)[1:-1]
     return w / w.sum()
-
-
-def estimate_period(x: np.ndarray, dt: float, min_s: float, max_s: float,
-                    min_correlation: float = 0.6) -> float | None:
-    """Period (s) of the rows of x (n, channels) sampled every dt, or None (see the module docstring)."""
-    x = np.asarray(x, dtype=float)
-    lo, hi = max(int(np.floor(min_s / dt)), 1), min(int(np.ceil(max_s / dt)), len(x) // 2 - 1)
-    if hi - lo < 2:
-        return None
-    lags = np.arange(lo - 1, hi + 2)
-    r = np.empty(len(lags))
-    for i, lag in enumerate(lags):
-        recent = x[-2 * lag:] - x[-2 * lag:].mean(axis=0)
-        a, b = recent[lag:], recent[:lag]
-        denominator = np.sqrt(np.sum(a * a) * np.sum(b * b))
-        r[i] = np.sum(a * b) / denominator if denominator > 0 else 0.0
-    peaks = [i for i in range(1, len(r) - 1) if r[i] >= r[i - 1] and r[i] > r[i + 1] and r[i] >= min_correlation]
-    if not peaks:
-        return None
-    i = max(peaks, key=lambda k: r[k])
-    curvature = r[i - 1] - 2 * r[i] + r[i + 1]
-    offset = 0.5 * (r[i - 1] - r[i + 1]) / curvature if curvature < 0 else 0.0
-    return float((lags[i] + offset) * dt)
 
 
 class RepetitiveController:

@@ -75,6 +75,13 @@ class FulcrumHolder:
         J_local = pin.getFrameJacobian(self.model, self.data, self.tip_id, pin.LOCAL)
         return np.vstack([J_aligned[3:6], J_local[2:3]])
 
+    def position_jacobian(self, q: np.ndarray) -> np.ndarray:
+        """(3x4): the tool frame origin's velocity in the world (m/s) per joint rate."""
+        pin.computeJointJacobians(self.model, self.data, q)
+        pin.updateFramePlacements(self.model, self.data)
+        J = pin.getFrameJacobian(self.model, self.data, self.tool_id, pin.LOCAL_WORLD_ALIGNED)
+        return self.wMt[:3, :3] @ J[:3]
+
     def twist_basis(self, q: np.ndarray) -> np.ndarray:
         """H (6x4): tool twist [v; w] (tool frame) produced by a feasible twist W, v_c = H W."""
         Jc, Jop = self.jacobians(q)

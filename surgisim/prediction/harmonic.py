@@ -63,13 +63,19 @@ def transition(omegas: np.ndarray, harmonics: tuple[int, ...], h: float) -> np.n
 class HarmonicPredictor:
     """One axis: a WFLC per band + the Kalman oscillator bank, one sample every dt seconds."""
 
-    def __init__(self, bank: OscillatorBank, bands: tuple[Band, ...], dt: float):
+    def __init__(self, bank: OscillatorBank, bands: tuple[Band, ...], dt: float, trackers: list | None = None,
+                 update_trackers: bool = True):
+        """trackers: one per band, each with update(sample), coast() and omega (flc.WFLC by default;
+        period.AutocorrelationTracker); another row's, shared, with update_trackers False (the same
+        heart and breath seen on several axes: this row then runs its filter only)."""
         if not len(bank.harmonics) == len(bank.process_std) == len(bands):
             raise ValueError("OscillatorBank needs one harmonics count and one process_std per band")
         if any(a.f0_hz >= b.f0_hz for a, b in zip(bands, bands[1:])):
             raise ValueError("bands must be ordered from slow to fast")
         self.bank, self.dt = bank, dt
-        self.trackers = [WFLC(b, dt, bank.noise_std ** 2) for b in bands]   # power floor: the noise's
+        # WFLC's power floor: the noise's
+        self.trackers = trackers if trackers is not None else [WFLC(b, dt, bank.noise_std ** 2) for b in bands]
+        self._update_trackers = update_trackers
         n = 2 * sum(bank.harmonics)
         self.kf = KalmanFilter(dim_x=n + 1, dim_z=1)
         self.kf.H = np.append(np.tile([1.0, 0.0], n // 2), 1.0)[None, :]
@@ -92,9 +98,10 @@ class HarmonicPredictor:
         self.kf.F = transition(self.omegas, self.bank.harmonics, self.dt)
         self.kf.predict()
         x = self.kf.x[:, 0]
-        slower = np.concatenate(([0.0], np.cumsum(self._component @ x)[:-1]))
-        for tracker, other in zip(self.trackers, slower):
-            tracker.update(z - other)
+        if self._update_trackers:
+            slower = np.concatenate(([0.0], np.cumsum(self._component @ x)[:-1]))
+            for tracker, other in zip(self.trackers, slower):
+                tracker.update(z - other)
         self.kf.update(z)
 
     def coast(self) -> None:
@@ -102,8 +109,9 @@ class HarmonicPredictor:
         the trackers' phases running on."""
         self.kf.F = transition(self.omegas, self.bank.harmonics, self.dt)
         self.kf.predict()
-        for tracker in self.trackers:
-            tracker.coast()
+        if self._update_trackers:
+            for tracker in self.trackers:
+                tracker.coast()
 
     def predict(self, horizon_s: float) -> float:
         """The disturbance (m) predicted horizon_s seconds after the last sample."""

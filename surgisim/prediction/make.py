@@ -4,21 +4,26 @@ from dataclasses import replace
 from surgisim.prediction import flc
 from surgisim.prediction.baselines import LastSample, RepetitiveAt
 from surgisim.prediction.harmonic import HarmonicPredictor, OscillatorBank, scaled
+from surgisim.prediction.period import AutocorrelationTracker
 
 BREATHING_ALONE_HARMONICS = 5
 
 
-def make_predictor(kind: str, dt: float, breathing_hz: float, heart_hz: float, units_per_metre: float):
+def make_predictor(kind: str, dt: float, breathing_hz: float, heart_hz: float, units_per_metre: float,
+                   tracking: str = "wflc", rhythm: HarmonicPredictor | None = None,
+                   defaults: OscillatorBank = OscillatorBank()):
     """One row's predictor, sampled every dt s: the harmonic bank on the components with a
     nominal rate (Hz, 0: absent), its trackers starting there, its noise scaled to the row's
     units (units_per_metre: pixels per metre of motion, 1 for metres); or a baseline: the
-    repetitive predictor one nominal period back (the heart's if modelled), the last sample."""
+    repetitive predictor one nominal period back (the heart's if modelled), the last sample.
+    tracking: the fundamentals by "wflc" (flc.py) or "autocorrelation" (period.py); rhythm:
+    another row's harmonic predictor whose trackers this one shares; defaults: the bank's
+    harmonics (breathing, heart) and noise densities, in metres."""
     if kind == "last_sample":
         return LastSample()
     if kind == "repetitive":
         return RepetitiveAt(dt, 1.0 / (heart_hz or breathing_hz))
     bands, harmonics, stds = [], [], []
-    defaults = OscillatorBank()
     # Without a heartbeat, breathing's 4th and 5th harmonics (about 1 Hz) are free to model its fast inhale.
     n_breathing = defaults.harmonics[0] if heart_hz > 0 else BREATHING_ALONE_HARMONICS
     for rate, band, n, std in ((breathing_hz, flc.BREATHING, n_breathing, defaults.process_std[0]),
@@ -28,4 +33,8 @@ def make_predictor(kind: str, dt: float, breathing_hz: float, heart_hz: float, u
             harmonics.append(n)
             stds.append(std)
     bank = OscillatorBank(tuple(harmonics), tuple(stds), defaults.bias_std, defaults.noise_std, defaults.initial_std)
-    return HarmonicPredictor(scaled(bank, units_per_metre), tuple(bands), dt)
+    bank = scaled(bank, units_per_metre)
+    if rhythm is not None:
+        return HarmonicPredictor(bank, tuple(bands), dt, rhythm.trackers, update_trackers=False)
+    trackers = [AutocorrelationTracker(b, dt) for b in bands] if tracking == "autocorrelation" else None
+    return HarmonicPredictor(bank, tuple(bands), dt, trackers)

@@ -24,13 +24,11 @@ from surgisim import metrics as m
 from surgisim.camera.acquisition import Frame
 from surgisim.camera.model import Intrinsics
 from surgisim.control.compensation import CompensationParams, Compensator
-from surgisim.errors import ScenarioError
 from surgisim.features.point import interaction_pixel
 from surgisim.prediction.harmonic import HarmonicPredictor
 from surgisim.prediction.make import make_predictor
 from surgisim.runner import Loop
 from surgisim.vision.colour import ColourMarker, find_marker
-from surgisim.world.lights import add_patch
 from surgisim.world.motion import rhythms
 
 INPUTS = [0, 1]   # trocar_pitch, trocar_yaw
@@ -41,12 +39,7 @@ class Breathing(Loop):
     def __init__(self, scenario, recorder=None):
         super().__init__(scenario, "robot", scenario.robot.camera_frame, "robot.camera_frame", recorder)
         sc = scenario
-        placed = add_patch(self.scene, *sc.target.position_m, sc.target.radius_m, (*sc.target.rgb, 1.0))
-        if placed is None:
-            raise ScenarioError(f"{sc.source}: target.position_m: expected a point above the phantom, "
-                                f"got {list(sc.target.position_m)}")
-        self.organ.attach(placed.body, placed.wMb)
-        self.rP = np.linalg.inv(self.wMo) @ placed.wMb[:, 3]     # the mark in the organ's rest frame
+        self.rP = self.add_target_mark()       # the mark in the organ's rest frame
         v = sc.vision
         self.detector = ColourMarker(v.hue, v.hue_tol, v.min_saturation, v.min_value, v.min_area_px,
                                      v.max_area_px, v.max_elongation)

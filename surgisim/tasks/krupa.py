@@ -164,7 +164,7 @@ class Krupa(Loop):
                             "centre": None if self.centre is None else self.centre.value,
                             "depth": None if self.depth is None or group == "laser" else self.depth.value,
                             "stage": self.controller.stage})
-        if group == "laser" and self.controller.jw_hat is not None:
+        if group == "laser" and self.controller.jw_hat is not None and self.scores_stability():
             self.stability.append(self.stability_margin())
         if self.recorder is not None:
             self.recorder.frame(self, frame, det)
@@ -196,6 +196,10 @@ class Krupa(Loop):
             columns.append((centres[0] - centres[1]) / (2 * _FD_STEP))
         self.scene.set_joints(self.robot, q0)
         return np.column_stack(columns)
+
+    def scores_stability(self) -> bool:
+        """Whether this frame's J_w stability margin is scored (truth, costly: four beams cast)."""
+        return True
 
     def stability_margin(self) -> float:
         """Smallest eigenvalue of the symmetric part of J Jhat^-1 (> 0: the loop converges)."""

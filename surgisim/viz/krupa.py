@@ -31,12 +31,17 @@ class KrupaRecorder(SceneRecording):
                     rrb.TimeSeriesView(name="J_w (px/rad)", origin="plots/jw"),
                     rrb.TimeSeriesView(name="Stability margin", origin="plots/stability"),
                     rrb.TimeSeriesView(name="Light levels", origin="plots/lights"),
+                    *self.task_plots(),
                     common_plots(),
                 ),
                 column_shares=[2, 2, 1],
             ),
             collapse_panels=True,
         )
+
+    def task_plots(self) -> list:
+        """Views a task built on Krupa's adds to the last column."""
+        return []
 
     def start(self, sim) -> None:
         super().start(sim)

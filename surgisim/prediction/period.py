@@ -1,0 +1,87 @@
+"""The period of a physiological rhythm from the autocorrelation of the recent signal
+(seed 003: the breathing period estimated online for repetitive control; the heart's fundamental
+for the harmonic predictor).
+
+Period: the lag L in [min, max] at which the normalised correlation of the signal's last L
+samples with the L before them (each channel's mean over those 2 L removed, channels summed:
+the newest data only, so that what came before the rhythm settled does not bias it) has its
+highest interior local maximum above min_correlation, refined by a parabola; None until such a
+peak shows (the caller falls back on a nominal period).
+
+AutocorrelationTracker: a fundamental tracked that way (flc.WFLC's interface: update(sample)
+at a fixed rate, coast(), omega in rad/s; an alternative that cannot run away on a signal that
+starts still or ramps up, as the WFLC's loop can). The samples pass the band's prefilter
+(flc.Band: a low-pass for breathing, a high-pass for the heart); a low-passed signal is kept
+decimated to SAMPLES_PER_CUTOFF samples per period of its cutoff. Every every_s
+the period is estimated over the band's admissible periods (1 / f_max .. 1 / f_min) from a
+window of twice the longest; until a peak shows, omega stays where it was (the band's f0 at
+first). Units: the signal's own, seconds, rad/s.
+"""
+import numpy as np
+
+from surgisim.prediction.flc import Band, butterworth, filter_step
+
+MIN_CORRELATION = 0.3     # the tracker's peak threshold (the heart's harmonics lower the fundamental's peak)
+SAMPLES_PER_CUTOFF = 10   # a low-passed signal is kept at this many samples per cutoff period
+
+
+def estimate_period(x: np.ndarray, dt: float, min_s: float, max_s: float,
+                    min_correlation: float = 0.6) -> float | None:
+    """Period (s) of the rows of x (n, channels) sampled every dt, or None (see the module docstring)."""
+    x = np.asarray(x, dtype=float)
+    lo, hi = max(int(np.floor(min_s / dt)), 1), min(int(np.ceil(max_s / dt)), len(x) // 2 - 1)
+    if hi - lo < 2:
+        return None
+    lags = np.arange(lo - 1, hi + 2)
+    r = np.empty(len(lags))
+    for i, lag in enumerate(lags):
+        recent = x[-2 * lag:] - x[-2 * lag:].mean(axis=0)
+        a, b = recent[lag:], recent[:lag]
+        denominator = np.sqrt(np.sum(a * a) * np.sum(b * b))
+        r[i] = np.sum(a * b) / denominator if denominator > 0 else 0.0
+    peaks = [i for i in range(1, len(r) - 1) if r[i] >= r[i - 1] and r[i] > r[i + 1] and r[i] >= min_correlation]
+    if not peaks:
+        return None
+    i = max(peaks, key=lambda k: r[k])
+    curvature = r[i - 1] - 2 * r[i] + r[i + 1]
+    offset = 0.5 * (r[i - 1] - r[i + 1]) / curvature if curvature < 0 else 0.0
+    return float((lags[i] + offset) * dt)
+
+
+class AutocorrelationTracker:
+    """The fundamental of one band, tracked by estimate_period (see the module docstring)."""
+
+    def __init__(self, band: Band, dt: float, every_s: float = 0.1):
+        self.band = band
+        self.omega = 2 * np.pi * band.f0_hz
+        self._sos = butterworth(band.prefilter, band.prefilter_hz, dt, band.prefilter_order)
+        self._state = np.zeros((len(self._sos), 2))
+        self._keep = max(1, int(1.0 / (dt * SAMPLES_PER_CUTOFF * band.prefilter_hz))) if band.prefilter == "lowpass" else 1
+        self.dt = dt * self._keep          # the window's sample spacing
+        self._window = np.zeros(int(np.ceil(2.0 / band.f_min_hz / self.dt)) + 2)
+        self._samples = self._kept = 0
+        self._every = max(1, int(round(every_s / dt)))
+        self._last = 0.0
+
+    def update(self, s: float) -> None:
+        """Take one raw sample s."""
+        self._push(filter_step(self._sos, self._state, s))
+
+    def coast(self) -> None:
+        """A time step without a sample: the last filtered value again (the window keeps its time base)."""
+        self._push(self._last)
+
+    def _push(self, value: float) -> None:
+        self._last = value
+        if self._samples % self._keep == 0:
+            self._window[self._kept % len(self._window)] = value
+            self._kept += 1
+        self._samples += 1
+        n = min(self._kept, len(self._window))
+        if self._samples % self._every == 0 and n > 4:
+            recent = np.roll(self._window, -(self._kept % len(self._window)))[-n:] \
+                if self._kept >= len(self._window) else self._window[:n]
+            period = estimate_period(recent[:, None], self.dt, 1.0 / self.band.f_max_hz, 1.0 / self.band.f_min_hz,
+                                     MIN_CORRELATION)
+            if period is not None:
+                self.omega = 2 * np.pi / period

@@ -1,0 +1,199 @@
+"""Heart tracking: Krupa's laser-pointing instrument keeps its position relative to a point of the
+beating, breathing heart (Ginhoux et al.; seed 003, "Physiological motions compensation": 500 Hz
+camera, the perturbation predicted from its harmonics and used as a reference correction).
+
+The krupa task's world, lights, blink detection, cross-ratio depth and stages (identify J_w with
+the heart still, retrieve the spots, position at the depth target) run first; the organ then
+beats and breathes (world/phantom.py, from motion.start_s). A painted mark on the heart (the
+target, found by its hue) defines the point to follow.
+From tracking.start_s the compensator (control/compensation.py) drives the tip, with
+  y = T - p (m, world axes): the target T measured (vision/surface_point.py: the mark's camera
+      ray through the beam's tissue point P, triangulated from the spot centre's pixel and the
+      beam) relative to the tip p, both at the laser frame's exposure (its encoders through the
+      holder's model);
+  x = p (m): the tip's position, from the encoders;
+  J = -I: exact, y = d - (x - x_ref) with d = T - x_ref the target's motion.
+Each laser frame with the spot centre and the mark gives one sample of the three rows (250 Hz). The goal
+y* is y at the take-over: the tip keeps its offset from the target. The law's tip velocity goes
+to the pitch, yaw and insertion joints through the tip's position Jacobian (the roll held).
+The controller's calibration: the camera's pose and intrinsics (exact here), the holder's model
+and the LEDs' offsets.
+
+Ground truth, for metrics only, from the take-over: the mark's centre carried by the organ (the
+target; its motion is the disturbance), the relative motion of the tip and the target (the
+residual), the beam's true tissue point against the target, the predictor's target motion at
+its horizon against the true one, and the recovery after a heart-rate step.
+"""
+from dataclasses import replace
+
+import cv2
+import numpy as np
+
+from surgisim import metrics as m
+from surgisim.camera.acquisition import Frame
+from surgisim.control.compensation import CompensationParams, Compensator
+from surgisim.control.krupa import Measurement
+from surgisim.errors import ScenarioError
+from surgisim.linalg import damped_pinv
+from surgisim.prediction.harmonic import HarmonicPredictor, OscillatorBank
+from surgisim.prediction.make import make_predictor
+from surgisim.tasks.krupa import Krupa
+from surgisim.vision.colour import ColourMarker, find_marker
+from surgisim.vision.surface_point import beam_point, plane_normal, target_point
+from surgisim.world.motion import rhythms
+
+SETTLE_BREATHS = 2       # breathing periods after the motion's ramp before the metrics count
+STEP_WINDOW_BEATS = 2
+DRIVEN = [0, 1, 2]       # trocar_pitch, trocar_yaw, insertion (the roll is held)
+
+
+class HeartTracking(Krupa):
+    def __init__(self, scenario, recorder=None):
+        super().__init__(scenario, recorder)
+        sc = scenario
+        self.rP = self.add_target_mark()       # the mark in the organ's rest frame (truth)
+        v = sc.target_vision
+        self.mark_detector = ColourMarker(v.hue, v.hue_tol, v.min_saturation, v.min_value, v.min_area_px,
+                                          v.max_area_px, v.max_elongation)
+        self.mark: Measurement | None = None
+        self.sample: tuple | None = None           # (t, x, y) of the last LED frame with depth and mark
+        self.compensator: Compensator | None = None
+        self.surface: list = []                    # beam points swept over the still tissue before the take-over
+        self.normal: np.ndarray | None = None      # the tissue's normal there, fitted at the take-over
+        self.track: list[dict] = []                # per control step while tracking (truth, predictions)
+
+    def tip(self, q: np.ndarray) -> np.ndarray:
+        return self.holder.tool_pose(q)[:3, 3]
+
+    # --- perception -----------------------------------------------------------------------------
+    def process(self, frame: Frame) -> None:
+        """Each laser frame with the spot centre and the mark (beside the spots, the lasers do not
+        hide it) gives a sample y = T - p with x = p, both at its exposure."""
+        super().process(frame)
+        t = frame.step * self.dt
+        if self.frames[-1]["group"] != "laser" or self.centre is None or self.centre.t != t:
+            return
+        blob = find_marker(cv2.cvtColor(frame.image, cv2.COLOR_RGB2HSV), self.mark_detector)
+        self.mark = Measurement(t, np.array([blob.u, blob.v])) if blob is not None and not blob.clipped else None
+        if self.mark is None:
+            return
+        wMtip = self.holder.tool_pose(frame.encoders)
+        P = beam_point(self.wMc, self.intrinsics, self.centre.value, wMtip)
+        if self.compensator is None:          # the organ is still until the take-over: its surface
+            self.surface.append(P)
+        self.sample = (t, wMtip[:3, 3], P, self.mark.value)
+        if self.compensator is not None:
+            x, y = self.features(self.sample)
+            self.compensator.measure(t, x, y, (0, 1, 2))
+
+    def features(self, sample: tuple) -> tuple[np.ndarray, np.ndarray]:
+        """(x, y) = (p, T - p) of a sample (t, p, P, mark pixel)."""
+        _, p, P, mark_px = sample
+        T = target_point(self.wMc, self.intrinsics, mark_px, P, self.normal)
+        return p, T - p
+
+    # --- control --------------------------------------------------------------------------------
+    def _take_over(self) -> None:
+        sc, tr = self.scenario, self.scenario.tracking
+        ctl = sc.controller
+        normal = plane_normal(np.array(self.surface))
+        if normal is None:
+            raise ScenarioError(f"{sc.source}: tracking.start_s: the beam swept too little of the tissue before "
+                                f"the take-over to fit its plane (controller.identify_rate, identify_time_s)")
+        self.normal = normal
+        t, _, _, _ = self.sample
+        x, y = self.features(self.sample)
+        sample_s = 2.0 / sc.camera.rate_hz
+        # The vertical row sees the most of both rhythms: its trackers give every row's fundamentals.
+        bank = replace(OscillatorBank(), harmonics=tuple(int(n) for n in tr.harmonics),
+                       process_std=tuple(tr.process_std))
+        vertical = make_predictor(tr.predictor, sample_s, tr.breathing_hz, tr.heart_hz, 1.0, "autocorrelation",
+                                  defaults=bank)
+        rhythm = vertical if isinstance(vertical, HarmonicPredictor) else None
+        predictors = [make_predictor(tr.predictor, sample_s, tr.breathing_hz, tr.heart_hz, 1.0, rhythm=rhythm,
+                                     defaults=bank) for _ in range(2)] + [vertical]
+        self.lead_s = ctl.compute_delay_s + tr.time_constant_s
+        params = CompensationParams(tr.mode, tr.gain, self.lead_s, y.copy(), 1.0 / ctl.rate_hz,
+                                    round(ctl.compute_delay_s * ctl.rate_hz), sample_s)
+        self.compensator = Compensator(params, -np.eye(3), x, predictors)
+        self.compensator.measure(t, x, y, (0, 1, 2))
+        # truth at the take-over
+        self.t_ref = self.t
+        self.x_ref = x
+
+    def command(self) -> np.ndarray:
+        tr = self.scenario.tracking
+        if (self.compensator is None and self.t >= tr.start_s and self.controller.stage == "position"
+                and self.sample is not None):
+            self._take_over()
+        if self.compensator is None:
+            return super().command()
+        x_dot = self.compensator.command(self.t, self.tip(self.q))
+        self._record_truth()
+        q_dot = np.zeros(4)
+        q_dot[DRIVEN] = damped_pinv(self.holder.position_jacobian(self.q)[:, DRIVEN]) @ x_dot
+        return q_dot
+
+    # --- truth for metrics ------------------------------------------------------------------------
+    def scores_stability(self) -> bool:
+        return self.compensator is None          # J_w no longer drives the instrument once tracking
+    def true_target(self, t: float) -> np.ndarray:
+        return (self.organ.pose(t) @ self.rP)[:3]
+
+    def _record_truth(self) -> None:
+        wMtip = self.link_pose("tip")
+        hit = self.scene.ray_cast(wMtip[:3, 3] + 1e-4 * wMtip[:3, 2], wMtip[:3, 3] + 0.5 * wMtip[:3, 2])
+        record = {"t": self.t, "target": self.true_target(self.t), "tip": wMtip[:3, 3],
+                  "spot": None if hit is None else np.asarray(hit[0])}
+        if self.compensator.last_prediction is not None:
+            record["predicted_for"], d_hat = self.compensator.last_prediction
+            record["target_hat"] = d_hat + self.x_ref
+        self.track.append(record)
+
+    def task_metrics(self) -> dict:
+        out = super().task_metrics()
+        sc, tr = self.scenario, self.scenario.tracking
+        out.update(mode=tr.mode, predictor=tr.predictor, final_stage="track" if self.compensator else out["final_stage"])
+        motion = sc.motion
+        breathing_period = 1.0 / motion.breathing_hz if motion.breathing_hz > 0 else 0.0
+        settle = max(motion.start_s + motion.ramp_s + SETTLE_BREATHS * breathing_period, tr.start_s)
+        out["settle_s"] = settle
+        if not self.track:
+            return out
+        t = np.array([r["t"] for r in self.track])
+        target = np.array([r["target"] for r in self.track])
+        tip = np.array([r["tip"] for r in self.track])
+        step_t = motion.rate_step_s if motion.rate_step else np.inf
+        window = (t >= settle) & (t < step_t)
+        if not window.any():
+            return out
+        disturbance = 1e3 * (target - target[0])
+        residual = 1e3 * ((target - tip) - (target[0] - tip[0]))
+        out["rms_disturbance_mm"] = m.rms(disturbance[window] - disturbance[window].mean(axis=0))
+        out["rms_residual_mm"] = m.rms(residual[window] - residual[window].mean(axis=0))
+        out["residual_ratio"] = out["rms_residual_mm"] / out["rms_disturbance_mm"]
+        spots = [(k, r["spot"] - r["target"]) for k, r in enumerate(self.track) if r["spot"] is not None and window[k]]
+        if spots:
+            offsets = 1e3 * np.array([o for _, o in spots])
+            out["spot_to_target_rms_mm"] = m.rms(offsets - offsets.mean(axis=0))
+        # the predicted target motion at its horizon against the true one, both from the take-over
+        errors = [(r["target_hat"] - target[0]) - (self.true_target(r["predicted_for"]) - self.true_target(self.t_ref))
+                  for r in self.track if "target_hat" in r and settle <= r["predicted_for"] < min(step_t, self.t)]
+        if errors:
+            errors = 1e3 * np.array(errors)
+            out["prediction_rms_mm"] = m.rms(errors - errors.mean(axis=0))
+        predictor = self.compensator.predictors[2]
+        if isinstance(predictor, HarmonicPredictor) and motion.heart_hz > 0:
+            true_hz = float(np.ravel(rhythms(self.organ.motion, np.array([self.t])).heart_hz)[0])
+            out["freq_error_hz"] = float(abs(predictor.omegas[-1] / (2 * np.pi) - true_hz))
+        beat = 1.0 / motion.heart_hz if motion.heart_hz > 0 else breathing_period
+        if np.isfinite(step_t) and t[-1] > step_t + 2 * STEP_WINDOW_BEATS * beat:
+            before = out["rms_residual_mm"]
+            centred = residual - residual[window].mean(axis=0)
+            # residual RMS over one beat, sliding, after the step
+            starts = t[(t >= step_t) & (t <= t[-1] - beat)]
+            windowed = np.array([m.rms(centred[(t >= s) & (t < s + beat)]) for s in starts])
+            out["step_residual_ratio"] = float(windowed.max() / before)
+            above = starts[windowed > 1.2 * before]
+            out["recovery_time_s"] = float(above[-1] + beat - step_t) if len(above) else 0.0
+        return out

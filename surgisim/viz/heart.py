@@ -1,0 +1,51 @@
+"""Recording of the heart task: Krupa's views, plus the target's vertical motion (true, as the
+controller measures it, and predicted for when its command acts), the tip's residual motion
+relative to the target, the tracked heart and breathing rates and the controller's mode."""
+import numpy as np
+import rerun as rr
+import rerun.blueprint as rrb
+
+from surgisim.viz.krupa import KrupaRecorder
+from surgisim.viz.recording import TIMELINE
+
+
+class HeartRecorder(KrupaRecorder):
+    def task_plots(self) -> list:
+        return [rrb.TimeSeriesView(name="Target z motion (mm)", origin="plots/target"),
+                rrb.TimeSeriesView(name="Residual (mm)", origin="plots/residual"),
+                rrb.TimeSeriesView(name="Tracked rates (Hz)", origin="plots/rates")]
+
+    def start(self, sim) -> None:
+        super().start(sim)
+        rec = self.rec
+        for name, color in (("measured", [255, 120, 0]), ("predicted", [0, 200, 90]), ("true", [120, 120, 120])):
+            rec.log(f"plots/target/{name}", rr.SeriesLines(names=f"{name}" + (" (truth)" if name == "true" else ""),
+                                                           colors=[color]), static=True)
+        rec.log("plots/residual", rr.SeriesLines(names="|tip - target| change since the take-over (truth)"), static=True)
+        rec.log("plots/rates", rr.SeriesLines(names=["breathing", "heart"]), static=True)
+        tr = sim.scenario.tracking
+        rec.log("events", rr.TextLog(f"tracking: {tr.mode}, predictor: {tr.predictor}, gain {tr.gain:g} /s"),
+                static=True)
+
+    def frame(self, sim, frame, detection) -> None:
+        super().frame(sim, frame, detection)
+        rec, t = self.rec, frame.step * sim.dt
+        wMo = sim.organ.pose(t)
+        rec.log("world/organ", rr.Transform3D(translation=wMo[:3, 3], mat3x3=wMo[:3, :3]))
+        rec.log("plots/target/true", rr.Scalars(1e3 * float(sim.true_target(t)[2] - sim.true_target(0.0)[2])))
+        comp = sim.compensator
+        if comp is None or not sim.track or sim.sample is None or sim.sample[0] != t:
+            return
+        x, y = sim.features(sim.sample)
+        rec.log("plots/target/measured", rr.Scalars(1e3 * float((x + y)[2] - sim.true_target(0.0)[2])))
+        first = sim.track[0]
+        now = sim.track[-1]
+        rec.log("plots/residual", rr.Scalars(1e3 * float(np.linalg.norm((now["target"] - now["tip"])
+                                                                        - (first["target"] - first["tip"])))))
+        predictor = comp.predictors[2]
+        if hasattr(predictor, "omegas"):
+            rec.log("plots/rates", rr.Scalars(predictor.omegas / (2 * np.pi)))
+        if comp.last_prediction is not None:
+            t_for, d = comp.last_prediction
+            rec.set_time(TIMELINE, duration=t_for)
+            rec.log("plots/target/predicted", rr.Scalars(1e3 * float((d + sim.x_ref)[2] - sim.true_target(0.0)[2])))
