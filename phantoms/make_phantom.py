@@ -143,13 +143,16 @@ def planar_uv(verts, repeat):
     return repeat * (verts[:, :2] - lo) / (hi - lo)
 
 
+def write_tissue(name, verts, faces, uv_repeat, texture):
+    """name.obj with its faces, planar texture coordinates and name_texture.png (an image)."""
+    write_obj(HERE / f"{name}.obj", verts, faces, planar_uv(verts, uv_repeat), f"{name}_texture.png")
+    cv2.imwrite(str(HERE / f"{name}_texture.png"), texture)
+
+
 def main():
-    liver = liver_surface()
-    verts, faces = grid_mesh(liver, close_first=True, close_last=True)
+    verts, faces = grid_mesh(liver_surface(), close_first=True, close_last=True)
     faces = orient_outward(verts, faces)
-    write_obj(HERE / "liver.obj", verts, faces, planar_uv(verts, 1.0), "liver_texture.png")
-    cv2.imwrite(str(HERE / "liver_texture.png"),
-                tissue_texture(512, (50, 60, 150), (40, 30, 95), 40, RNG))
+    write_tissue("liver", verts, faces, 1.0, tissue_texture(512, (50, 60, 150), (40, 30, 95), 40, RNG))
 
     bowl = bowl_surface()
     bverts, bfaces = grid_mesh(bowl, close_first=False, close_last=True)
@@ -157,16 +160,11 @@ def main():
     fn = np.cross(bverts[bfaces[:, 1]] - bverts[bfaces[:, 0]], bverts[bfaces[:, 2]] - bverts[bfaces[:, 0]])
     away = np.einsum("ij,ij->i", fn, centre - bverts[bfaces].mean(axis=1)) < 0
     bfaces[away] = bfaces[away][:, ::-1]
-    write_obj(HERE / "cavity.obj", bverts, bfaces, planar_uv(bverts, 3.0), "cavity_texture.png")
-    cv2.imwrite(str(HERE / "cavity_texture.png"),
-                tissue_texture(256, (80, 90, 140), (60, 60, 110), 15, RNG))
+    write_tissue("cavity", bverts, bfaces, 3.0, tissue_texture(256, (80, 90, 140), (60, 60, 110), 15, RNG))
     rng_heart = np.random.default_rng(11)   # its own stream: the liver and cavity files stay as they were
-    heart = heart_surface()
-    hverts, hfaces = grid_mesh(heart, close_first=True, close_last=False)
+    hverts, hfaces = grid_mesh(heart_surface(), close_first=True, close_last=False)
     hfaces = orient_outward(hverts, hfaces)
-    write_obj(HERE / "heart.obj", hverts, hfaces, planar_uv(hverts, 1.0), "heart_texture.png")
-    cv2.imwrite(str(HERE / "heart_texture.png"),
-                tissue_texture(256, (45, 45, 135), (90, 160, 200), 12, rng_heart))
+    write_tissue("heart", hverts, hfaces, 1.0, tissue_texture(256, (45, 45, 135), (90, 160, 200), 12, rng_heart))
     print(f"liver: {len(verts)} vertices, {len(faces)} triangles; cavity: {len(bfaces)} triangles; "
           f"heart: {len(hfaces)} triangles")
 

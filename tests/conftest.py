@@ -34,3 +34,14 @@ def entity_rows(path) -> collections.Counter:
     for chunk in rc.RrdReader(str(path)).stream().to_chunks():
         rows[chunk.entity_path] += chunk.num_rows
     return rows
+
+
+def record_briefly(make_sim, scenario: str, path, seconds: float):
+    """Run a scenario for `seconds` with its recorder writing `path`; returns the simulation."""
+    from surgisim.tasks import make_recorder
+
+    recorder = make_recorder(load(scenario), path)
+    sim = make_sim(scenario, recorder=recorder)
+    sim.run(seconds)
+    recorder.close()
+    return sim

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from surgisim.errors import ScenarioError
+from conftest import record_briefly
 
 SCENARIO = "endoscope_breathing"
 
@@ -86,14 +87,8 @@ def test_bad_keys_are_one_line_errors(override, message):
 
 
 def test_a_short_run_records(tmp_path, make_sim):
-    from surgisim.scenario import load
-    from surgisim.tasks import make_recorder
-
     path = tmp_path / "endoscope.rrd"
-    recorder = make_recorder(load(SCENARIO), path)
-    sim = make_sim(SCENARIO, recorder=recorder)
-    sim.run(1.0)
-    recorder.close()
+    record_briefly(make_sim, SCENARIO, path, 1.0)
     assert path.stat().st_size > 10_000
 
 

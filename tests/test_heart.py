@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from surgisim.errors import ScenarioError
+from conftest import record_briefly
 
 SCENARIO = "heart_tracking"
 
@@ -80,15 +81,8 @@ def test_bad_keys_are_one_line_errors(override, message):
 
 
 def test_a_short_run_records_the_tracking(tmp_path, make_sim):
-    from surgisim.scenario import load
-    from surgisim.tasks import make_recorder
-
-    path = tmp_path / "heart.rrd"
-    recorder = make_recorder(load(SCENARIO), path)
-    sim = make_sim(SCENARIO, recorder=recorder)
-    sim.run(1.7)                       # past the take-over at 1.5 s
-    recorder.close()
-    assert sim.compensator is not None and path.stat().st_size > 10_000
+    sim = record_briefly(make_sim, SCENARIO, tmp_path / "heart.rrd", 1.7)    # past the take-over at 1.5 s
+    assert sim.compensator is not None and (tmp_path / "heart.rrd").stat().st_size > 10_000
 
 
 def test_a_mark_off_the_heart_is_a_one_line_error(make_sim):
