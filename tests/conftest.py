@@ -1,4 +1,7 @@
 import collections
+import json
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -45,3 +48,13 @@ def record_briefly(make_sim, scenario: str, path, seconds: float):
     sim.run(seconds)
     recorder.close()
     return sim
+
+
+def cli_metrics(scenario: str, folder, timeout_s: float) -> dict:
+    """`surgisim run SCENARIO --no-record --metrics` from the command line: its metrics (the run
+    must exit 0, its [expect] holding)."""
+    out = folder / "m.json"
+    done = subprocess.run([sys.executable, "-m", "surgisim.cli", "run", scenario, "--no-record", "--metrics", str(out)],
+                          capture_output=True, text=True, timeout=timeout_s)
+    assert done.returncode == 0, done.stdout + done.stderr
+    return json.loads(out.read_text())

@@ -2,15 +2,12 @@
 scenario passes from the command line, repetitive control learns the breathing through 4.9
 degrees of backlash within 3 periods and beats the proportional law alone, the open-loop
 Jacobian is within 15% of the true one, bad keys are one-line errors, and a run records."""
-import json
-import subprocess
-import sys
 
 import numpy as np
 import pytest
 
 from surgisim.errors import ScenarioError
-from conftest import record_briefly
+from conftest import cli_metrics, record_briefly
 
 SCENARIO = "endoscope_breathing"
 
@@ -18,11 +15,7 @@ SCENARIO = "endoscope_breathing"
 @pytest.fixture(scope="module")
 def repetitive(tmp_path_factory):
     """The acceptance run, from the command line (its [expect] holds: exit 0)."""
-    out = tmp_path_factory.mktemp("endoscope") / "m.json"
-    done = subprocess.run([sys.executable, "-m", "surgisim.cli", "run", SCENARIO, "--no-record", "--metrics", str(out)],
-                          capture_output=True, text=True, timeout=120)
-    assert done.returncode == 0, done.stdout + done.stderr
-    return json.loads(out.read_text())
+    return cli_metrics(SCENARIO, tmp_path_factory.mktemp("endoscope"), 120)
 
 
 @pytest.fixture(scope="module")

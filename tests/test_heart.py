@@ -3,15 +3,12 @@ peak, 6 harmonics), breathing (12 mm) heart at 500 Hz with a 2-sample loop delay
 passes from the command line with the predicted motion as a reference correction, is better
 than feedback alone at the same gain (2.7x measured; the issue asks 3x: still open), recovers from
 a +10% heart-rate step within two beats; a mark it cannot see leaves it in Krupa's last stage; bad keys are one-line errors."""
-import json
-import subprocess
-import sys
 
 import numpy as np
 import pytest
 
 from surgisim.errors import ScenarioError
-from conftest import record_briefly
+from conftest import cli_metrics, record_briefly
 
 SCENARIO = "heart_tracking"
 
@@ -19,11 +16,7 @@ SCENARIO = "heart_tracking"
 @pytest.fixture(scope="module")
 def predictive(tmp_path_factory):
     """The acceptance run, from the command line (its [expect] holds: exit 0)."""
-    out = tmp_path_factory.mktemp("heart") / "m.json"
-    done = subprocess.run([sys.executable, "-m", "surgisim.cli", "run", SCENARIO, "--no-record", "--metrics", str(out)],
-                          capture_output=True, text=True, timeout=600)
-    assert done.returncode == 0, done.stdout + done.stderr
-    return json.loads(out.read_text())
+    return cli_metrics(SCENARIO, tmp_path_factory.mktemp("heart"), 600)
 
 
 @pytest.fixture(scope="module")
