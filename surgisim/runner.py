@@ -98,7 +98,34 @@ def run_steps(step, n_steps: int, progress=None) -> float:
     return time.perf_counter() - start
 
 
-class Loop:
+class CameraWorld:
+    """A PyBullet scene with one camera, stepped every dt seconds: what Loop and the tasks with
+    their own loops (berry, endoscope) share. From the [camera] table: the intrinsics, the GL
+    projection and the lighting; the light sits at the camera (the scope's tip)."""
+
+    def __init__(self, camera, dt: float):
+        self.dt = dt
+        self.scene = Scene()
+        self.intrinsics = Intrinsics(camera.fx, camera.fy, camera.cx, camera.cy, camera.width, camera.height)
+        self.projection = column_major(gl_projection(self.intrinsics, camera.near_m, camera.far_m))
+        self.lighting = Lighting()
+        self.n = 0
+
+    @property
+    def t(self) -> float:
+        return self.n * self.dt
+
+    def close(self) -> None:
+        self.scene.close()
+
+    def render(self, wMc: np.ndarray) -> np.ndarray:
+        """The camera's RGB image from pose wMc."""
+        c = self.intrinsics
+        return self.scene.render(column_major(gl_view(wMc)), self.projection, c.width, c.height,
+                                 -wMc[:3, 2], self.lighting)
+
+
+class Loop(CameraWorld):
     """A world (phantom, distractors, one fulcrum holder), a camera, stepped at the physics rate.
 
     holder_key names the scenario table of the actuated holder ("robot", "instrument");
@@ -110,8 +137,7 @@ class Loop:
     def __init__(self, scenario: Scenario, holder_key: str, tool_frame: str, frame_key: str, recorder=None,
                  exposure_s: float = 0.0):
         sc = self.scenario = scenario
-        self.dt = sc.run.physics_dt_s
-        self.scene = Scene()
+        super().__init__(sc.camera, sc.run.physics_dt_s)
         self.wMo, self.organ_body, self.organ = load_phantom(self.scene, sc)
         self._add_distractors()
 
@@ -136,9 +162,6 @@ class Loop:
                                 f"got {list(cfg.q0)}")
 
         c = sc.camera
-        self.intrinsics = Intrinsics(c.fx, c.fy, c.cx, c.cy, c.width, c.height)
-        self.projection = column_major(gl_projection(self.intrinsics, c.near_m, c.far_m))
-        self.lighting = Lighting()
         self.acquisition = Acquisition(steps(c.latency_s, self.dt), c.noise_std, np.random.default_rng(sc.run.seed))
         self.camera_every = steps(1.0 / c.rate_hz, self.dt)
         self.exposure_s = exposure_s
@@ -146,7 +169,6 @@ class Loop:
         self.compute_delay = steps(sc.controller.compute_delay_s, self.dt)
 
         self.recorder = recorder
-        self.n = 0
         self.q = q0
         self.qdot_cmd = np.zeros(4)
         self.qdot = np.zeros(4)
@@ -192,13 +214,6 @@ class Loop:
         self.distractor_points.append(placed.wMb[:3, 3])
         return placed.body, placed.wMb
 
-    @property
-    def t(self) -> float:
-        return self.n * self.dt
-
-    def close(self) -> None:
-        self.scene.close()
-
     # --- what a task provides -----------------------------------------------------------------
     def camera_pose(self) -> np.ndarray:
         """wMc of the camera that takes the frames (truth)."""
@@ -228,12 +243,6 @@ class Loop:
         """World pose of a robot link, as PyBullet has it (truth)."""
         p, R = self.scene.link_frame(self.robot, self.links[link])
         return homogeneous(R, p)
-
-    def render(self, wMc: np.ndarray) -> np.ndarray:
-        """The camera's RGB image from pose wMc; the light sits at the camera (the scope's tip)."""
-        c = self.intrinsics
-        return self.scene.render(column_major(gl_view(wMc)), self.projection, c.width, c.height,
-                                 -wMc[:3, 2], self.lighting)
 
     def project_truth(self, wMc: np.ndarray, wP: np.ndarray | None) -> np.ndarray:
         """Pixel of a world point seen by the true camera; nan when absent, behind or out of view."""

@@ -16,8 +16,8 @@ import pytest
 
 from surgisim.prediction.baselines import LastSample, Repetitive
 from surgisim.prediction.flc import BREATHING, HEART, butterworth, filter_step
-from surgisim.prediction.period import AutocorrelationTracker
 from surgisim.prediction.harmonic import HarmonicPredictor, OscillatorBank
+from surgisim.prediction.period import AutocorrelationTracker
 
 DT = 1 / 500
 DURATION_S = 30.0

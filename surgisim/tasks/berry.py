@@ -37,16 +37,16 @@ import numpy as np
 import pinocchio as pin
 
 from surgisim.camera.acquisition import Acquisition, Frame
-from surgisim.camera.model import Intrinsics, column_major, gl_projection, gl_view
+from surgisim.camera.model import Intrinsics
 from surgisim.control.hybrid_task import null_space_velocity, velocity_tracking_cost
 from surgisim.errors import ScenarioError
 from surgisim.features.bounding_box import BoundingBox, bounding_box_from_mask
 from surgisim.fields import resolve
 from surgisim.linalg import homogeneous, rpy_matrix
-from surgisim.runner import finite_or_none, loading, run_steps, steps
+from surgisim.runner import CameraWorld, finite_or_none, loading, run_steps, steps
 from surgisim.sections import TASKS
 from surgisim.tasks.krupa import look_at
-from surgisim.world.scene import Lighting, Scene, pb
+from surgisim.world.scene import Scene, pb
 
 MESH_LATITUDES, MESH_LONGITUDES = 32, 64
 
@@ -198,14 +198,13 @@ class FrameHistory:
     measured_s: list = field(default_factory=list)  # s from vision, nan when lost
 
 
-class Berry:
+class Berry(CameraWorld):
     """The free camera, the world, vision and the hybrid law, stepped once per frame."""
 
     def __init__(self, scenario, recorder=None):
         sc = self.scenario = scenario
         cam, ctl, nav = sc.camera, sc.controller, sc.navigation
-        self.period = 1.0 / cam.rate_hz
-        self.scene = Scene()
+        super().__init__(cam, 1.0 / cam.rate_hz)   # one step per frame
         ph = sc.phantom
         self.wMo = homogeneous(rpy_matrix([0.0, 0.0, math.radians(ph.yaw_deg)]), ph.position_m)
         with loading(sc.source, "phantom.organ_mesh"):
@@ -216,9 +215,6 @@ class Berry:
         self.object = place_object(self.scene, sc.object, sc.source)
         add_object(self.scene, self.object, sc.object.rgb)
 
-        self.intrinsics = Intrinsics(cam.fx, cam.fy, cam.cx, cam.cy, cam.width, cam.height)
-        self.projection = column_major(gl_projection(self.intrinsics, cam.near_m, cam.far_m))
-        self.lighting = Lighting()
         self.acquisition = Acquisition(round(cam.latency_s * cam.rate_hz), cam.noise_std,
                                        np.random.default_rng(sc.run.seed))
 
@@ -230,7 +226,6 @@ class Berry:
         self.H = twist_basis(ctl.z_estimate_m)
 
         self.wMc = look_at(np.array(sc.start.eye_m), np.array(sc.start.target_m))
-        self.n = 0
         self.odometry = np.zeros(2)      # commanded translation integrated along the camera's x, y (m)
         self.odometry_at_start: np.ndarray | None = None
         self.navigation_time = 0.0       # s of travel with the object in view
@@ -243,21 +238,8 @@ class Berry:
             recorder.start(self)
 
     @property
-    def t(self) -> float:
-        return self.n * self.period
-
-    @property
     def travelling(self) -> bool:
         return self.t >= self.scenario.navigation.start_s - 1e-9
-
-    def close(self) -> None:
-        self.scene.close()
-
-    def render(self, wMc: np.ndarray) -> np.ndarray:
-        """RGB image from pose wMc, the light at the camera (the scope's tip)."""
-        c = self.intrinsics
-        return self.scene.render(column_major(gl_view(wMc)), self.projection, c.width, c.height,
-                                 -wMc[:3, 2], self.lighting)
 
     def process(self, frame: Frame) -> None:
         """Vision on a delivered frame; the truth at its exposure goes to the history."""
@@ -265,7 +247,7 @@ class Berry:
         found = self.detection.box is not None
         self.features_lost_frames += not found
         r = self.history
-        r.t.append(frame.step * self.period)
+        r.t.append(frame.step * self.dt)
         r.wMc.append(frame.truth["wMc"])
         r.true_s.append(frame.truth["s"])
         r.measured_s.append(self.detection.box.value if found else np.full(3, np.nan))
@@ -282,7 +264,7 @@ class Berry:
                 self.odometry_at_start = self.odometry.copy()
             g[:2], g_dot[:2] = velocity_tracking_cost(self.odometry, self.odometry_at_start, self.velocity,
                                                       self.navigation_time)
-            self.navigation_time += self.period
+            self.navigation_time += self.dt
         ctl = self.scenario.controller
         u = null_space_velocity(self.detection.box.value - self.s_star, self.M, g, g_dot, ctl.gain, ctl.gamma, self.H)
         return self.H @ u
@@ -296,13 +278,13 @@ class Berry:
         self.twist = self.command()
         if self.recorder is not None:
             self.recorder.state(self)
-        self.wMc = self.wMc @ pin.exp6(pin.Motion(self.twist * self.period)).homogeneous
-        self.odometry = self.odometry + self.twist[:2] * self.period
+        self.wMc = self.wMc @ pin.exp6(pin.Motion(self.twist * self.dt)).homogeneous
+        self.odometry = self.odometry + self.twist[:2] * self.dt
         self.n += 1
 
     def run(self, duration: float | None = None, progress=None) -> dict:
         """Step for duration seconds (the scenario's by default); returns the metrics."""
-        n_steps = steps(duration if duration is not None else self.scenario.run.duration_s, self.period)
+        n_steps = steps(duration if duration is not None else self.scenario.run.duration_s, self.dt)
         return self.metrics(run_steps(self.step, n_steps, progress))
 
     def metrics(self, wall_time_s: float) -> dict:

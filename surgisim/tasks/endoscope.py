@@ -32,17 +32,15 @@ import numpy as np
 
 from surgisim import metrics as m
 from surgisim.camera.acquisition import Acquisition, Frame
-from surgisim.camera.model import Intrinsics, column_major, gl_projection, gl_view
 from surgisim.control.endoscope_servo import EndoscopeServo, ServoParams
 from surgisim.errors import ScenarioError
 from surgisim.fields import resolve
 from surgisim.kinematics.continuum import FlexibleEndoscope, arc_pose, polar
 from surgisim.kinematics.transmission import CableDrive, CableTransmission, backlash_deg, bending_per_motor
 from surgisim.linalg import homogeneous, rpy_matrix
-from surgisim.runner import History, finite_or_none, load_phantom, loading, run_steps, steps
+from surgisim.runner import CameraWorld, History, finite_or_none, load_phantom, loading, run_steps, steps
 from surgisim.sections import TASKS
 from surgisim.vision.tracking import PatchParams, PatchTracker
-from surgisim.world.scene import Lighting, Scene
 
 SETTLE_PERIODS = 3       # breathing periods the repetitive controller learns before the overall residual
 CONVERGED_RATIO = 0.1    # periods_to_converge: the first period at or below this residual ratio
@@ -53,11 +51,10 @@ def transmission(section) -> CableTransmission:
                              section.dead_zone_rad, section.compliance)
 
 
-class Endoscope:
+class Endoscope(CameraWorld):
     def __init__(self, scenario, recorder=None):
         sc = self.scenario = scenario
-        self.dt = sc.run.physics_dt_s
-        self.scene = Scene()
+        super().__init__(sc.camera, sc.run.physics_dt_s)
         self.wMo, self.organ_body, self.organ = load_phantom(self.scene, sc)
 
         es = sc.endoscope
@@ -72,9 +69,6 @@ class Endoscope:
         self.bend = self.drive(self.motors)
 
         c = sc.camera
-        self.intrinsics = Intrinsics(c.fx, c.fy, c.cx, c.cy, c.width, c.height)
-        self.projection = column_major(gl_projection(self.intrinsics, c.near_m, c.far_m))
-        self.lighting = Lighting()
         self.acquisition = Acquisition(steps(c.latency_s, self.dt), c.noise_std, np.random.default_rng(sc.run.seed))
         self.camera_every = steps(1.0 / c.rate_hz, self.dt)
         self.compute_delay = steps(sc.controller.compute_delay_s, self.dt)
@@ -94,7 +88,6 @@ class Endoscope:
         self.wMc_ref: np.ndarray | None = None     # the camera at motion.start_s (truth)
         self.bend_ref: np.ndarray | None = None
         self._setpoints: deque = deque()
-        self.n = 0
         self.history = History()          # per processed frame: exposure time, camera pose (truth)
         self.true_px: list = []
         self.measured_px: list = []
@@ -103,13 +96,6 @@ class Endoscope:
         if recorder is not None:
             recorder.start(self)
 
-    @property
-    def t(self) -> float:
-        return self.n * self.dt
-
-    def close(self) -> None:
-        self.scene.close()
-
     def controls(self) -> np.ndarray:
         """x = (insertion, roll, bend_x, bend_y) of the true bending."""
         es = self.scenario.endoscope
@@ -117,12 +103,6 @@ class Endoscope:
 
     def _pose_robot(self) -> None:
         self.scene.set_joints(self.robot, self.model.joint_values(self.controls()))
-
-    def render(self, wMc: np.ndarray) -> np.ndarray:
-        """RGB image from wMc, the light at the tip."""
-        c = self.intrinsics
-        return self.scene.render(column_major(gl_view(wMc)), self.projection, c.width, c.height, -wMc[:3, 2],
-                                 self.lighting)
 
     def target_px(self, wMc: np.ndarray, t: float) -> np.ndarray:
         """The target's true pixel seen from wMc at time t."""

@@ -11,7 +11,7 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
-from surgisim.viz.recording import TIMELINE, Recording
+from surgisim.viz.recording import TIMELINE, Recording, scene_blueprint
 
 IMAGE = "world/camera/image"
 MEASURED, TRUE, DESIRED, AXIS = [255, 140, 0], [200, 200, 200], [0, 160, 255], [255, 230, 0]
@@ -19,17 +19,11 @@ MEASURED, TRUE, DESIRED, AXIS = [255, 140, 0], [200, 200, 200], [0, 160, 255], [
 
 class BerryRecorder(Recording):
     def blueprint(self) -> rrb.Blueprint:
-        return rrb.Blueprint(
-            rrb.Horizontal(
-                rrb.Spatial3DView(name="Scene", origin="world"),
-                rrb.Spatial2DView(name="Camera", origin=IMAGE),
-                rrb.Vertical(rrb.TimeSeriesView(name="Centre error (px)", origin="plots/centre_error"),
-                             rrb.TimeSeriesView(name="Size error (L / L* - 1)", origin="plots/size_error"),
-                             rrb.TimeSeriesView(name="Camera twist", origin="plots/twist")),
-                column_shares=[2, 2, 1],
-            ),
-            collapse_panels=True,
-        )
+        return scene_blueprint("Camera", IMAGE, [
+            rrb.TimeSeriesView(name="Centre error (px)", origin="plots/centre_error"),
+            rrb.TimeSeriesView(name="Size error (L / L* - 1)", origin="plots/size_error"),
+            rrb.TimeSeriesView(name="Camera twist", origin="plots/twist"),
+        ], holder=False)
 
     def start(self, task) -> None:
         """Static content: meshes, the object, intrinsics, the desired segment, plot styles."""
@@ -71,7 +65,7 @@ class BerryRecorder(Recording):
     def frame(self, task, frame, detection) -> None:
         """Per delivered frame, at its exposure: camera pose, image, boxes and segments, errors."""
         rec, K = self.rec, task.intrinsics
-        t = frame.step * task.period
+        t = frame.step * task.dt
         rec.set_time(TIMELINE, duration=t)
         wMc = frame.truth["wMc"]
         self.camera("world/camera", wMc)

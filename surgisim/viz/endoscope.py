@@ -8,7 +8,7 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
-from surgisim.viz.recording import TIMELINE, Recording
+from surgisim.viz.recording import TIMELINE, Recording, scene_blueprint
 
 IMAGE = "world/camera/image"
 MEASURED, TRUE, SHAPE = [255, 140, 0], [200, 200, 200], [60, 60, 70]
@@ -16,18 +16,11 @@ MEASURED, TRUE, SHAPE = [255, 140, 0], [200, 200, 200], [60, 60, 70]
 
 class EndoscopeRecorder(Recording):
     def blueprint(self) -> rrb.Blueprint:
-        return rrb.Blueprint(
-            rrb.Horizontal(
-                rrb.Spatial3DView(name="Scene", origin="world"),
-                rrb.Spatial2DView(name="Tip camera", origin=IMAGE),
-                rrb.Vertical(rrb.TimeSeriesView(name="Motors and backlash band (rad)", origin="plots/motors"),
-                             rrb.TimeSeriesView(name="Image error (px)", origin="plots/error"),
-                             rrb.TimeSeriesView(name="RMS residual per breathing period (px, truth)",
-                                                origin="plots/period_residual")),
-                column_shares=[2, 2, 1],
-            ),
-            collapse_panels=True,
-        )
+        return scene_blueprint("Tip camera", IMAGE, [
+            rrb.TimeSeriesView(name="Motors and backlash band (rad)", origin="plots/motors"),
+            rrb.TimeSeriesView(name="Image error (px)", origin="plots/error"),
+            rrb.TimeSeriesView(name="RMS residual per breathing period (px, truth)", origin="plots/period_residual"),
+        ], holder=False)
 
     def start(self, task) -> None:
         rec, sc = self.rec, task.scenario

@@ -23,6 +23,7 @@ class HeartRecorder(KrupaRecorder):
                                                            colors=[color]), static=True)
         rec.log("plots/residual", rr.SeriesLines(names="|tip - target| change since the take-over (truth)"), static=True)
         rec.log("plots/rates", rr.SeriesLines(names=["breathing", "heart"]), static=True)
+        self._rest_z: float | None = None   # the target's height at rest (the task places it after start())
         tr = sim.scenario.tracking
         rec.log("events", rr.TextLog(f"tracking: {tr.mode}, predictor: {tr.predictor}, gain {tr.gain:g} /s"),
                 static=True)
@@ -30,14 +31,16 @@ class HeartRecorder(KrupaRecorder):
     def frame(self, sim, frame, detection) -> None:
         super().frame(sim, frame, detection)
         rec, t = self.rec, frame.step * sim.dt
+        if self._rest_z is None:
+            self._rest_z = float(sim.true_target(0.0)[2])
         wMo = sim.organ.pose(t)
         rec.log("world/organ", rr.Transform3D(translation=wMo[:3, 3], mat3x3=wMo[:3, :3]))
-        rec.log("plots/target/true", rr.Scalars(1e3 * float(sim.true_target(t)[2] - sim.true_target(0.0)[2])))
+        rec.log("plots/target/true", rr.Scalars(1e3 * float(sim.true_target(t)[2] - self._rest_z)))
         comp = sim.compensator
         if comp is None or not sim.track or sim.sample is None or sim.sample[0] != t:
             return
         x, y = sim.features(sim.sample)
-        rec.log("plots/target/measured", rr.Scalars(1e3 * float((x + y)[2] - sim.true_target(0.0)[2])))
+        rec.log("plots/target/measured", rr.Scalars(1e3 * float((x + y)[2] - self._rest_z)))
         first = sim.track[0]
         now = sim.track[-1]
         rec.log("plots/residual", rr.Scalars(1e3 * float(np.linalg.norm((now["target"] - now["tip"])
@@ -48,4 +51,4 @@ class HeartRecorder(KrupaRecorder):
         if comp.last_prediction is not None:
             t_for, d = comp.last_prediction
             rec.set_time(TIMELINE, duration=t_for)
-            rec.log("plots/target/predicted", rr.Scalars(1e3 * float((d + sim.x_ref)[2] - sim.true_target(0.0)[2])))
+            rec.log("plots/target/predicted", rr.Scalars(1e3 * float((d + sim.x_ref)[2] - self._rest_z)))

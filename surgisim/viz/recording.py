@@ -30,14 +30,16 @@ def common_plots() -> rrb.Vertical:
     )
 
 
-def scene_blueprint(camera_name: str, image: str, plots: list) -> rrb.Blueprint:
+def scene_blueprint(camera_name: str, image: str, plots: list, holder: bool = True) -> rrb.Blueprint:
     """The layout of a scene task with one camera: the 3D scene, the camera's image, and the
-    task's plots (TimeSeriesViews) above the joint and fulcrum plots."""
+    task's plots (TimeSeriesViews), above the joint and fulcrum plots when a fulcrum holder moves
+    the camera or the instrument."""
+    column = rrb.Vertical(*plots, common_plots(), row_shares=[1] * len(plots) + [3]) if holder else rrb.Vertical(*plots)
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Spatial3DView(name="Scene", origin="world"),
             rrb.Spatial2DView(name=camera_name, origin=image),
-            rrb.Vertical(*plots, common_plots(), row_shares=[1] * len(plots) + [3]),
+            column,
             column_shares=[2, 2, 1],
         ),
         collapse_panels=True,
