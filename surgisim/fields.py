@@ -50,8 +50,9 @@ def rows(default, width):
 
 
 def path(default):
-    """A file path, relative to the repository root (or absolute); it must exist."""
-    return _spec(default, "path")
+    """A file path, relative to the repository root (or absolute); it must exist. A default of
+    "" makes it optional ("": none)."""
+    return _spec(default, "path", allow_empty=default == "")
 
 
 def image(default):
@@ -99,6 +100,8 @@ def check_value(where: str, key: str, value, meta: dict):
     if kind in ("path", "image"):
         if not isinstance(value, str):
             fail("a file path (string)")
+        if value == "" and meta.get("allow_empty"):
+            return value
         if not resolve(value).is_file():
             raise ScenarioError(f"{where}: {key}: file not found: {resolve(value)}")
         if kind == "image" and cv2.imread(str(resolve(value)), cv2.IMREAD_REDUCED_GRAYSCALE_8) is None:

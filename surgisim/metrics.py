@@ -23,17 +23,18 @@ BERRY = ("centre_error_max_px", "size_error_max_ratio", "centre_error_final_px",
 ALIGNMENT = ("stage_errors_px", "max_stage_error_px", "final_error_px", "maintained_error_max_px", "stage_done_s", "final_stage",
              "identification_time_s", "broyden_updates", "landmark_held_frames") + COMMON
 #: Physiological-motion rejection (after the settling time settle_s, ground truth).
-BREATHING = ("mode", "predictor", "rms_disturbance_px", "rms_residual_px", "residual_ratio", "rms_disturbance_mm",
-             "rms_residual_mm", "residual_ratio_mm", "prediction_rms_px", "prediction_rms_mm", "freq_error_hz",
-             "settle_s") + COMMON
-HEART = ("mode", "predictor", "rms_disturbance_mm", "rms_residual_mm", "residual_ratio", "prediction_rms_mm",
-         "freq_error_hz", "step_residual_ratio", "recovery_time_s", "spot_to_target_rms_mm", "settle_s",
+BREATHING = ("mode", "predictor", "rms_disturbance_px", "rms_residual_px", "residual_ratio", "residual_ratio_whole",
+             "residual_offset_px", "rms_disturbance_mm", "rms_residual_mm", "residual_ratio_mm", "prediction_rms_px",
+             "prediction_rms_mm", "freq_error_ratio", "time_unlocked_s", "settle_s") + COMMON
+HEART = ("mode", "predictor", "rms_disturbance_mm", "rms_residual_mm", "residual_ratio", "residual_ratio_whole",
+         "residual_offset_mm", "prediction_rms_mm", "freq_error_ratio", "time_unlocked_s", "step_residual_ratio",
+         "recovery_time_s", "recovery_beats", "spot_to_target_rms_mm", "mark_lost_frames", "settle_s",
          "final_stage") + COMMON
 #: Closed-form free-camera tasks (no rendering, no holder).
 VISP_FOUR_POINTS = ("iterations_constant", "iterations_adaptive", "iterations_best", "best_gain_max",
                     "peak_speed_mps", "peak_rate_radps", "best_peak_speed_mps", "best_peak_rate_radps", "wall_time_s")
 #: The flexible endoscope on the breathing liver (tasks/endoscope.py; per-period values are lists).
-ENDOSCOPE = ("mode", "backlash_compensation", "rms_disturbance_px", "rms_residual_px", "residual_ratio",
+ENDOSCOPE = ("mode", "backlash_compensation", "rms_disturbance_px", "rms_residual_px", "residual_ratio", "residual_ratio_whole",
              "rms_residual_per_period_px", "residual_ratio_per_period", "periods_to_converge", "estimated_period_s",
              "jacobian_relative_error", "tip_arc_error_m", "backlash_deg", "final_stage", "features_lost_frames",
              "frames", "sim_time_s", "wall_time_s", "realtime_factor")

@@ -74,7 +74,7 @@ def load_phantom(scene: Scene, sc: Scenario) -> tuple[np.ndarray, int, MovingOrg
         scene.load_textured_mesh(resolve(ph.cavity_mesh), resolve(ph.cavity_texture), wMo, collide=True)
     motion = sc.sections.get("motion")
     with loading(sc.source, "motion"):
-        organ = MovingOrgan(scene, wMo, motion and motion_from_section(motion, sc.run.seed),
+        organ = MovingOrgan(scene, wMo, motion and motion_from_section(motion, sc.run.seed, sc.run.duration_s + 1.0),
                             motion.start_s if motion else 0.0, motion.ramp_s if motion else 0.0)
     return wMo, organ_body, organ
 

@@ -90,21 +90,29 @@ class OrganMotion:
     """Physiological motion of the organ (world/motion.py), in the phantom frame (x left-right,
     y cranio-caudal, z up). A rate of 0 leaves that motion out. The motion fades in over ramp_s
     from start_s (the organ is still before: the interaction matrix is estimated beforehand).
-    rate_step: a relative step of the heart rate (breathing rate if no heart) at rate_step_s."""
+    rate_step: a relative step of the heart rate (breathing rate if no heart) at rate_step_s.
+    The variabilities are relative standard deviations, cycle to cycle; the defaults describe a
+    ventilated, anaesthetised patient (world/motion.py, docs/physiology.md). profile: a CSV
+    trace (t,x,y,z[,rx,ry,rz]) replayed and looped on top ("": none)."""
 
     breathing_hz: float = num(0.0, lo=0.0)
     breathing_pp_m: float = num(0.012, lo=0.0)
     breathing_n: int = integer(2, lo=1, hi=6)
     breathing_direction: tuple = vector([0.1, 1.0, 0.3], n=3)
     breathing_rotation_deg: float = num(2.0)
+    breathing_depth_variability: float = num(0.05, lo=0.0, hi=0.39)
+    breathing_period_variability: float = num(0.01, lo=0.0, hi=0.3)
     heart_hz: float = num(0.0, lo=0.0)
     heart_pp_m: tuple = vector([0.005, 0.005, 0.010], n=3, lo=0.0)
-    heart_harmonics: int = integer(6, lo=1, hi=20)
-    rate_drift: float = num(0.03, lo=0.0, hi=0.3)
-    amplitude_variability: float = num(0.1, lo=0.0, hi=0.39)
+    heart_systole_s: float = num(0.30, lo=0.1, hi=0.5)          # at RR = 1 s, scaling with sqrt(RR)
+    heart_rr_variability: float = num(0.015, lo=0.0, hi=0.3)
+    heart_rsa: float = num(0.01, lo=0.0, hi=0.2)                 # respiratory sinus arrhythmia
+    heart_amplitude_variability: float = num(0.03, lo=0.0, hi=0.39)
+    rate_drift: float = num(0.02, lo=0.0, hi=0.3)
     early_beat_probability: float = num(0.0, lo=0.0, hi=1.0)
     rate_step: float = num(0.0, lo=-0.5, hi=0.5)
     rate_step_s: float = num(0.0, lo=0.0)
+    profile: str = path("")
     centre_m: tuple = vector([0.0, 0.0, 0.02], n=3)    # rotation centre, phantom frame
     start_s: float = num(0.0, lo=0.0)
     ramp_s: float = num(0.0, lo=0.0)

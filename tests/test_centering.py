@@ -18,7 +18,6 @@ def test_scenario_meets_its_criteria(tmp_path, capsys):
     assert m["final_error_px"] < 0.5
     assert m["settling_time_s"] < 3
     assert m["max_overshoot_ratio"] < 0.1
-    assert m["fulcrum_error_max_m"] < 1e-6
     assert m["features_lost_frames"] == 0
     assert m["detection_error_max_px"] < 0.5  # the distractor was never taken for the spot
     for key in ("frames", "sim_time_s", "wall_time_s", "realtime_factor"):
@@ -94,7 +93,6 @@ def test_variants_converge(make_sim, overrides):
     sim = make_sim("laparoscope_centering", *overrides)
     m = sim.run(5.0)
     assert m["final_error_px"] < 0.5, m
-    assert m["fulcrum_error_max_m"] < 1e-6
 
 
 def test_lost_spot_holds_still_then_resumes(make_sim):

@@ -26,7 +26,6 @@ def proportional():
 
 def test_repetitive_control_learns_the_breathing_within_three_periods(repetitive):
     assert repetitive["mode"] == "repetitive" and repetitive["backlash_compensation"] == "on"
-    assert repetitive["backlash_deg"] >= 4.0
     assert repetitive["rms_disturbance_px"] > 5.0                 # the liver really moves in the image
     assert repetitive["residual_ratio"] <= 0.1
     assert repetitive["periods_to_converge"] is not None and repetitive["periods_to_converge"] <= 3

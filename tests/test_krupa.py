@@ -27,7 +27,6 @@ def test_scenario_meets_its_criteria(krupa_run):
     assert not failed, (failed, m)
     assert m["final_error_px"] < 1 and m["depth_error_mm"] < 1 and m["final_depth_error_mm"] < 1
     assert m["jw_stable"] and m["detection_precision"] >= 0.99 and m["detection_recall"] >= 0.98
-    assert m["fulcrum_error_max_m"] < 1e-6
     assert sim.controller.stage == "position" and m["retrieval_time_s"] > 0
 
 

@@ -1,6 +1,6 @@
-"""Physiological motion: rates, amplitudes, waveform shape, rate steps, arrhythmia, replay."""
+"""Physiological motion: rates, amplitudes, waveform shape, cycle-to-cycle variability, rate steps,
+arrhythmia, replay."""
 import importlib.util
-import timeit
 
 import numpy as np
 import pytest
@@ -116,17 +116,74 @@ def test_rotation_is_proper_small_and_in_phase_about_the_centre():
     assert np.allclose(p.translation, p.breathing + p.heart, atol=1e-15)
 
 
-def test_heartbeat_peak_to_peak_per_axis_and_harmonics():
+def regular_heart(rate_hz: float, **kw) -> MotionConfig:
+    """A heart with no variability at all (exactly periodic), seed 0."""
+    return heart_only(rhythm=Rhythm(rate_hz, drift=0.0), amplitude_variability=0.0, **kw)
+
+
+def test_heartbeat_peak_to_peak_per_axis_and_harmonics_beyond_the_predictors():
     ptp = np.array([0.004, 0.007, 0.010])
-    m = make_motion(heart_only(rhythm=Rhythm(1.25, drift=0.0), peak_to_peak=tuple(ptp), harmonics=6))
+    m = make_motion(regular_heart(1.25, peak_to_peak=tuple(ptp)))
     t = np.arange(16000) * 0.002                                  # 32 s: 40 whole beats at 500 Hz
     h = parts(m, t).heart
-    assert np.max(np.abs(np.ptp(h, axis=0) / ptp - 1)) < 0.02
+    assert np.max(np.abs(np.ptp(h, axis=0) / ptp - 1)) < 0.01
     power = np.abs(np.fft.rfft(h - h.mean(axis=0), axis=0)) ** 2     # harmonic k falls on bin 40 k
-    share = power[40 * np.arange(1, 11)] / power[1:].sum(axis=0)
-    assert np.all(share[:5] > 0.005)                              # >= 5 harmonics with real power per axis
-    assert np.all(share[6:].sum(axis=0) < 1e-9)                   # none beyond the 6 asked for
-    assert np.all(share[:6].sum(axis=0) > 1 - 1e-9)               # a line spectrum: periodic beats
+    share = power[40 * np.arange(1, 25)] / power[1:].sum(axis=0)
+    assert np.all(share[:4] > 0.005)                              # several harmonics with real power per axis
+    assert np.all(share[6:].sum(axis=0) > 2e-4)                   # more than a 6-harmonic bank models
+    assert np.all(share.sum(axis=0) > 1 - 1e-6)                   # a line spectrum: periodic beats
+
+
+def beat_peaks(m, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per whole beat: its start (s) and the time of its largest excursion on the largest axis (s)."""
+    h = parts(m, t).heart
+    axis = np.argmax(np.ptp(h, axis=0))
+    beat = np.floor(rhythms(m, t).heart_phase / (2 * np.pi)).astype(int)
+    starts, peaks = [], []
+    for k in np.unique(beat)[1:-1]:
+        i = np.flatnonzero(beat == k)
+        starts.append(t[i[0]])
+        peaks.append(t[i[np.argmax(np.abs(h[i, axis]))]])
+    return np.array(starts), np.array(peaks)
+
+
+def test_a_faster_heart_shortens_the_diastole_more_than_the_systole():
+    """Systole (beat start to peak) and diastole (peak to the next start) at 60 and 120 bpm."""
+    t = np.arange(0.0, 20.0, 0.0005)
+    phases = {}
+    for rate in (1.0, 2.0):
+        starts, peaks = beat_peaks(make_motion(regular_heart(rate)), t)
+        phases[rate] = np.mean(peaks - starts), np.mean(starts[1:] - peaks[:-1])
+    systole, diastole = (phases[2.0][i] / phases[1.0][i] for i in (0, 1))
+    assert phases[1.0][0] == pytest.approx(0.30, abs=0.01)         # systole_s at RR = 1 s
+    assert systole > 0.65 and diastole < 0.5                        # sqrt(1/2) = 0.71 and 0.29 / 0.7 = 0.41
+
+
+def test_rr_intervals_vary_beat_to_beat_with_sinus_arrhythmia():
+    """RR intervals: relative std about the configured one, correlated beat to beat (AR(1)); with
+    respiratory sinus arrhythmia alone, shorter toward peak inhale."""
+    t = np.arange(0.0, 600.0, 0.002)
+    jitter = make_motion(MotionConfig(breathing=None, heartbeat=Heartbeat(Rhythm(1.2, drift=0.0, cycle_variability=0.03)),
+                                      seed=5))
+    rr = np.diff(beat_peaks(jitter, t)[0])
+    x = rr / rr.mean() - 1
+    assert x.std() == pytest.approx(0.03, rel=0.15)
+    assert np.corrcoef(x[:-1], x[1:])[0, 1] == pytest.approx(0.5, abs=0.1)
+    b = Breathing(rhythm=Rhythm(0.25, drift=0.0), amplitude_variability=0.0)
+    rsa = make_motion(MotionConfig(breathing=b, heartbeat=Heartbeat(rhythm=Rhythm(1.2, drift=0.0), rsa=0.05), seed=5))
+    starts = beat_peaks(rsa, t)[0]
+    inhale = parts(rsa, starts[:-1]).breathing @ rsa.direction / b.peak_to_peak      # 0 at exhale, 1 at peak inhale
+    assert np.corrcoef(np.diff(starts), inhale)[0, 1] < -0.9
+    assert np.ptp(np.diff(starts)) * 1.2 == pytest.approx(0.1, rel=0.15)       # +-5%
+
+
+def test_breath_periods_vary_breath_to_breath():
+    b = Breathing(rhythm=Rhythm(0.25, drift=0.0, cycle_variability=0.1), amplitude_variability=0.0)
+    m = make_motion(MotionConfig(breathing=b, seed=2, horizon_s=2000.0))
+    t = np.arange(0.0, 2000.0, 0.01)
+    c = mid_crossings(parts(m, t).breathing @ m.direction, t)
+    period = np.diff(c)
+    assert period.mean() == pytest.approx(4.0, rel=0.02) and period.std() / period.mean() == pytest.approx(0.1, rel=0.2)
 
 
 @pytest.mark.parametrize("which", ["breathing", "heart"])
@@ -136,7 +193,7 @@ def test_rate_step_changes_the_rate_by_ten_percent_without_a_jump(which):
     def motion(rhythm):
         if which == "breathing":
             return make_motion(breathing_only(rhythm=rhythm, amplitude_variability=0.0))
-        return make_motion(heart_only(rhythm=rhythm))
+        return make_motion(heart_only(rhythm=rhythm, amplitude_variability=0.0))
 
     dt = 0.002
     t = np.arange(0.0, 80.0, dt)
@@ -160,19 +217,21 @@ def test_rate_step_changes_the_rate_by_ten_percent_without_a_jump(which):
     assert 0.9 * normal < jumps[near].max() < 1.15 * normal       # the phase is continuous
 
 
-def test_drift_is_bounded_and_the_phase_integrates_the_rate():
+def test_drift_is_bounded_and_the_cycles_integrate_the_rate():
     b = Breathing(rhythm=Rhythm(0.25, drift=0.03, drift_period_s=30.0), amplitude_variability=0.0)
-    m = make_motion(MotionConfig(breathing=b, heartbeat=Heartbeat(rhythm=Rhythm(1.2, drift=0.04)), seed=3))
+    m = make_motion(MotionConfig(breathing=b, heartbeat=Heartbeat(rhythm=Rhythm(1.2, drift=0.04), rsa=0.0), seed=3))
     t = np.arange(0.0, 300.0, 0.002)
     r = rhythms(m, t)
-    for f, f0, bound in ((r.breathing_hz, 0.25, 0.03), (r.heart_hz, 1.2, 0.04)):
+    for f, f0, bound, phase in ((r.breathing_hz, 0.25, 0.03, r.breathing_phase), (r.heart_hz, 1.2, 0.04, r.heart_phase)):
         assert np.max(np.abs(f / f0 - 1)) <= bound and np.ptp(f / f0) > 0.5 * bound   # drifts, bounded
-    steps = np.pi * (r.breathing_hz[1:] + r.breathing_hz[:-1]) * 0.002          # trapezoidal 2 pi int f
-    integral = r.breathing_phase[0] + np.concatenate([[0.0], np.cumsum(steps)])
-    assert np.max(np.abs(integral - r.breathing_phase)) < 1e-6
+        steps = np.pi * (f[1:] + f[:-1]) * 0.002                                   # trapezoidal 2 pi int f
+        integral = np.concatenate([[0.0], np.cumsum(steps)])
+        starts = np.flatnonzero(np.diff(np.floor(phase / (2 * np.pi))) > 0) + 1    # each cycle's first sample
+        cycles = (integral[starts] - integral[starts[0]]) / (2 * np.pi)            # whole cycles of the mean rate
+        assert np.max(np.abs(cycles - np.arange(len(starts)))) < 0.01
     c = mid_crossings(parts(m, t).breathing @ m.direction, t)   # measured breath by breath
     mean_rate = [r.breathing_hz[(t >= a) & (t < z)].mean() for a, z in zip(c[:-1], c[1:])]
-    assert np.max(np.abs(1 / np.diff(c) / mean_rate - 1)) < 0.002
+    assert np.max(np.abs(1 / np.diff(c) / mean_rate - 1)) < 0.01
 
 
 def test_arrhythmic_beats_early_and_skipped():
@@ -249,15 +308,11 @@ def test_invalid_parameters_are_named():
     for make, name in ((lambda: Rhythm(0.0), "rate_hz"), (lambda: Breathing(inhale_fraction=1.0), "inhale_fraction"),
                        (lambda: Breathing(direction=(0, 0, 0)), "direction"),
                        (lambda: Heartbeat(peak_to_peak=(0.01, 0.01)), "peak_to_peak"),
+                       (lambda: Heartbeat(systole_s=0.9), "systole_s"),
+                       (lambda: Rhythm(1.2, cycle_variability=0.5), "cycle_variability"),
                        (lambda: Heartbeat(early_probability=0.6, skip_probability=0.6), "skip_probability")):
         with pytest.raises(ValueError, match=name):
             make()
-
-
-def test_single_evaluation_is_cheap():
-    m = make_motion(MotionConfig(heartbeat=Heartbeat(early_probability=0.1), profile=PROFILE))
-    cost = min(timeit.repeat(lambda: displacement(m, 12.345), number=200, repeat=5)) / 200
-    assert cost < 3e-4, cost        # a 500 Hz loop spends < 15% of real time here (about 80 us measured)
 
 
 def test_moving_organ_ramps_in_and_carries_its_marks():

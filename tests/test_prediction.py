@@ -1,7 +1,10 @@
 """Harmonic disturbance prediction on synthetic physiological motion (issue: harmonic disturbance
 predictor; seed 003, "Physiological motions compensation"): breathing and heartbeat sampled at
-500 Hz, the WFLC fundamentals must lock, the Kalman oscillator bank must predict 10 ms ahead
-within 5% of the motion's RMS, beat the baselines, and follow a +10% heart-rate step.
+500 Hz, the tracked fundamentals must lock, the Kalman oscillator bank must predict 10 ms ahead
+within 5% of the motion's RMS, beat the baselines, and follow a +10% heart-rate step. Then the
+same over the physiological range on world/motion.py's heart (not the bank's model class: a
+wall-motion waveform with every harmonic, beat-to-beat variability): no octave error, locked,
+a rate step of +-15% re-locked.
 
 Motion, metres: breathing 12 mm peak to peak at 0.25 Hz, Lujan's z(t) = -b cos^(2n)(pi t / T);
 heartbeat 10 mm peak to peak at 1.2 Hz (+10% from STEP_S on, phase continuous), 6 harmonics of
@@ -15,7 +18,7 @@ import numpy as np
 import pytest
 
 from surgisim.prediction.baselines import LastSample, Repetitive
-from surgisim.prediction.flc import BREATHING, HEART, butterworth, filter_step
+from surgisim.prediction.bands import BREATHING, HEART, butterworth, filter_step
 from surgisim.prediction.harmonic import HarmonicPredictor, OscillatorBank
 from surgisim.prediction.period import AutocorrelationTracker
 
@@ -54,14 +57,12 @@ def settled_at(t: np.ndarray, estimate: np.ndarray, truth: np.ndarray, tol: floa
     return float(t[off[-1] + 1] - t[0]) if off[-1] + 1 < t.size else np.inf
 
 
-@pytest.fixture(scope="module", params=[(0, 3, "wflc"), (1, 2, "wflc"), (0, 3, "autocorrelation")],
-                ids=["seed0-cos6", "seed1-cos4", "seed0-cos6-autocorrelation"])
+@pytest.fixture(scope="module", params=[(0, 3), (1, 2)], ids=["seed0-cos6", "seed1-cos4"])
 def run(request):
-    seed, n, tracking = request.param
+    seed, n = request.param
     t, truth, z, rate = motion(seed, n)
     bands = (replace(BREATHING, f0_hz=0.28), replace(HEART, f0_hz=1.0))
-    trackers = [AutocorrelationTracker(b, DT) for b in bands] if tracking == "autocorrelation" else None
-    predictor = HarmonicPredictor(OscillatorBank(), bands, DT, trackers)
+    predictor = HarmonicPredictor(OscillatorBank(), bands, DT)
     last, repetitive = LastSample(), Repetitive(DT, max_period_s=1 / HEART.f_min_hz)
     omegas = np.zeros((t.size, 2))
     kf, base = np.zeros((t.size, len(HORIZONS_S))), np.zeros((t.size, 2, len(HORIZONS_S)))
@@ -139,7 +140,7 @@ def test_repetitive_baseline_on_periodic_motion():
 
 @pytest.mark.parametrize("kind", ["lowpass", "highpass"])
 def test_prefilter_cutoff(kind):
-    """The WFLC prefilter passes a sine at its cutoff at -3 dB (Butterworth, orders 2 and 4)."""
+    """The trackers' prefilter passes a sine at its cutoff at -3 dB (Butterworth, orders 2 and 4)."""
     t = np.arange(20000) * DT
     for order in (2, 4):
         sos, state = butterworth(kind, 0.6, DT, order), np.zeros((order // 2, 2))
@@ -158,3 +159,71 @@ def test_heart_rate_step(run):
           f"{before:.2%} in the {RECOVER_S:.0f} s before, {rms(e[transient]):.2%} in the {RECOVER_S:.0f} s after, {post:.2%} then")
     assert beats < 2.0
     assert post < 1.2 * before
+
+
+# --- over the physiological range, on world/motion.py's heart ------------------------------------
+RANGE_DT = 1 / 250          # heart_tracking's laser frames
+RANGE_STEP_S, RANGE_END_S = 16.0, 24.0
+
+
+def tracked_heart(heart_hz: float, breathing_hz: float, step: float, seed: int) -> dict:
+    """The vertical row of heart_tracking's predictor (3 + 6 harmonics, its process noise,
+    nominal 0.25 / 1.2 Hz) on a heart of heart_hz with a rate step at RANGE_STEP_S, breathing
+    12 mm, 0.1 mm noise, 250 Hz; per sample the tracked heart rate, the lock, the true mean rate."""
+    from surgisim.world.motion import Breathing, Heartbeat, MotionConfig, Rhythm, make_motion, parts, rhythms
+
+    heart = Heartbeat(Rhythm(heart_hz, step=step, step_time_s=RANGE_STEP_S, cycle_variability=0.015),
+                      peak_to_peak=(0.004, 0.004, 0.010))
+    m = make_motion(MotionConfig(Breathing(Rhythm(breathing_hz), peak_to_peak=0.012, direction=(0, 0.5, 1)), heart,
+                                 seed=seed, horizon_s=RANGE_END_S + 1))
+    t = np.arange(0.0, RANGE_END_S, RANGE_DT)
+    fade = np.clip(t - 0.5, 0.0, 1.0)
+    truth = parts(m, t).translation[:, 2] * fade * fade * (3 - 2 * fade)
+    z = truth + np.random.default_rng(seed).normal(0.0, 1e-4, t.size)
+    bands = (replace(BREATHING, f0_hz=0.25), replace(HEART, f0_hz=1.2))
+    predictor = HarmonicPredictor(OscillatorBank(harmonics=(3, 6), process_std=(5e-5, 4.5e-4)), bands, RANGE_DT)
+    f, locked, ahead = np.zeros(t.size), np.zeros(t.size, bool), np.zeros(t.size)
+    for i, s in enumerate(z):
+        predictor.update(s)
+        f[i], locked[i], ahead[i] = predictor.omegas[1] / (2 * np.pi), predictor.locked, predictor.predict(0.008)
+    error = np.full(t.size, np.nan)
+    error[:-2] = ahead[:-2] - truth[2:]
+    return dict(t=t, f=f, locked=locked, true=rhythms(m, t).heart_hz, error=error / truth[t > 3].std())
+
+
+@pytest.fixture(scope="module", params=[(0.8, 0.2, 0.15), (1.1, 0.3, -0.15), (1.4, 0.25, 0.15), (1.7, 0.2, -0.15),
+                                        (2.0, 0.3, 0.15)], ids=lambda p: f"{p[0]}Hz-{p[1]}Hz-step{p[2]:+}")
+def heart_range(request):
+    heart_hz, breathing_hz, step = request.param
+    return tracked_heart(heart_hz, breathing_hz, step, seed=round(10 * heart_hz))
+
+
+def test_no_octave_error_over_the_heart_range(heart_range):
+    """Locked means the rate is right: never on a half, a third or twice it (errors of 50%, 67%,
+    100%; at most 27% measured over this range, at a step); a lock held most of the time after
+    8 s (55-100% measured: 55% at 0.8 Hz, where the heart sits on the breathing's 4th
+    harmonic); the median rate error while locked within 2.5% (the beats vary by 1.5% beat to
+    beat; 0.9-1.9% measured)."""
+    r = heart_range
+    ratio = r["f"][r["locked"]] / r["true"][r["locked"]]
+    assert np.all(np.abs(ratio - 1) < 0.4), (ratio.min(), ratio.max())
+    assert r["locked"][r["t"] >= 8.0].mean() > 0.4
+    assert np.median(np.abs(ratio - 1)) < 0.025
+
+
+def test_prediction_over_the_heart_range(heart_range):
+    """8 ms ahead (heart_tracking's lead), from 10 s to the step: within 10% of the motion's RMS
+    (2.3-7.8% measured over this range)."""
+    r = heart_range
+    window = (r["t"] >= 10.0) & (r["t"] < RANGE_STEP_S)
+    assert rms(r["error"][window]) < 0.1
+
+
+def test_a_fifteen_percent_rate_step_is_relocked(heart_range):
+    """From 3 s after a +-15% step: locked most of the time (72-100% measured), the median rate
+    error while locked within 2.5% of the new rate (0.7-1.9% measured)."""
+    r = heart_range
+    after = r["t"] >= RANGE_STEP_S + 3.0
+    ok = r["locked"][after]
+    assert ok.mean() > 0.55
+    assert np.median(np.abs(r["f"][after][ok] / r["true"][after][ok] - 1)) < 0.025

@@ -14,7 +14,6 @@ def test_reaches_the_goal_from_test_moves(make_sim):
     assert metrics["final_error_px"] < 1.0
     assert metrics["jacobian_error_initial"] < 0.05      # the test moves' central differences
     assert metrics["final_stage"] == "done"
-    assert metrics["fulcrum_error_max_m"] < 1e-9
     # the controller moved only the joints it identified
     q = np.array(sim.history.q)
     assert np.ptp(q[:, 2]) == 0 and np.ptp(q[:, 3]) == 0

@@ -30,6 +30,9 @@ and the depth on alternate frames).
               measurements replayed: 0.41 mm of tip-to-goal error, mostly below 1 Hz, against
               0.2 mm of prediction error; residual ratio 0.095 with the model's rate, 0.052 with
               the goal's, same drives).
+Hand-back: in predictive mode, while a row's predictor is not locked on its rhythm (its
+trackers' lock, prediction/period.py: at the start, after a change of rate, on an octave
+ambiguity), the law is feedback's; unlocked_s counts that time.
 A measurement lost for a few samples leaves its row's last one in place and its predictor coasts
 over the gap on its model (one step per missed sample); a row unmeasured for longer than stale_s, or not measured yet, holds the robot
 still until it is measured again.
@@ -74,6 +77,12 @@ class Compensator:
         self.last_prediction: tuple | None = None   # (time predicted for, d_hat) at the last command
         self.d_rate = np.zeros(m)                    # d_hat's rate, low-passed (the feed-forward's)
         self._issued: deque = deque(maxlen=params.pending) if params.pending else None
+        self.unlocked_s = 0.0                        # predictive commands given by feedback's law
+
+    @property
+    def locked(self) -> bool:
+        """Every row's predictor locked on its rhythm (a baseline without a lock counts as locked)."""
+        return all(getattr(p, "locked", True) for p in self.predictors)
 
     def measure(self, t: float, x: np.ndarray, y: np.ndarray, rows) -> None:
         """Features y[rows] measured at exposure time t (s) with the encoders x at that exposure."""
@@ -105,9 +114,11 @@ class Compensator:
                 rate = (d - self.last_prediction[1]) / p.period_s
                 self.d_rate += p.period_s / (p.period_s + p.smoothing_s) * (rate - self.d_rate)
             self.last_prediction = (t + p.lead_s, d)
+        feedback = p.mode == "feedback" or not self.locked
         if np.isnan(self.t_last).any() or (t - self.t_last).max() > p.stale_s:
             x_dot = np.zeros(len(x))
-        elif p.mode == "feedback":
+        elif feedback:
+            self.unlocked_s += p.period_s if p.mode == "predictive" else 0.0
             x_dot = p.gain * self.J_inv @ (p.y_star - self.y_last)
         else:
             x_goal = self.x_ref + self.J_inv @ (p.y_star - d)

@@ -4,7 +4,7 @@ beat rate, prediction of the perturbation; Ginhoux 2003's periodic disturbance m
 
 Units: the disturbance d in metres, time in seconds, fundamentals omega_c in rad/s.
 
-Model, per component c (breathing, heart) with fundamental omega_c tracked by a WFLC (flc.py);
+Model, per component c (breathing, heart) with fundamental omega_c tracked (period.py);
 harmonic k = 1..K_c of it is a 2-state rotation (a, b) whose a is its share of d:
   [a; b]_{n+1} = Rot(k omega_c dt) [a; b]_n + w,   Rot(t) = [[cos t, -sin t], [sin t, cos t]],
   bias_{n+1}   = bias_n + w_bias,
@@ -15,27 +15,25 @@ drift. predict(h) rotates each harmonic by k omega_c h: d(t + h) = sum_ck a_ck(t
 Q and R come from OscillatorBank, in the signal's units: each harmonic's two states random-walk
 at process_std_c (m/sqrt(s); Q block = process_std_c^2 dt I2, which commutes with the rotation),
 the bias at bias_std (m/sqrt(s)); R = noise_std^2 (m^2), the measurement's white noise.
-process_std lets amplitudes and phases drift and absorbs the sub-per-cent errors of the tracked
-fundamentals. The defaults were tuned on the synthetic motion of tests/test_prediction.py
-(12 mm breathing, 10 mm heartbeat with 6 harmonics, 0.05 mm noise, 500 Hz): a 4th breathing
-harmonic (1 Hz, on the heartbeat) let the bank trade heartbeat for breathing and the heart
-tracker lost lock; 12 heart harmonics, as seed 003 filters, raised the 10 ms error from 0.9% to
-1.3% of the motion's RMS there (use them for motion with that many).
+process_std lets amplitudes and phases drift and absorbs the per-cent errors of the tracked
+fundamentals and the beat-to-beat variability of the motion. The bank models K harmonics; the
+motion has more (world/motion.py), which it cannot predict: they are part of its error.
 
-Which signal each WFLC tracks: bands are ordered from slow to fast; the first (breathing) tracks
+Which signal each tracker sees: bands are ordered from slow to fast; the first (breathing) tracks
 the raw measurement through its low-pass; each later band tracks the measurement minus the
 filter's prior estimate (before this sample's update) of the slower bands, so the heart tracker
 sees the heartbeat without the breathing and without the delay of a filter sharp enough to
-remove it. The bias is left to the tracker's high-pass: subtracting the bias state, which also
-soaks up slow misfit, made the heart lock later (18.4 s instead of 13.5 s on one test seed).
-Until the breathing has locked the estimate is poor, so the heart locks after the breathing.
+remove it. The bias is left to the tracker's high-pass (the bias state also soaks up slow
+misfit). Until the breathing has locked the estimate is poor, so the heart locks after the
+breathing.
 """
 from dataclasses import dataclass
 
 import numpy as np
 from filterpy.kalman import KalmanFilter
 
-from surgisim.prediction.flc import WFLC, Band
+from surgisim.prediction.bands import Band
+from surgisim.prediction.period import AutocorrelationTracker
 
 
 @dataclass(frozen=True)
@@ -61,20 +59,19 @@ def transition(omegas: np.ndarray, harmonics: tuple[int, ...], h: float) -> np.n
 
 
 class HarmonicPredictor:
-    """One axis: a WFLC per band + the Kalman oscillator bank, one sample every dt seconds."""
+    """One axis: a fundamental tracker per band + the Kalman oscillator bank, one sample every dt seconds."""
 
     def __init__(self, bank: OscillatorBank, bands: tuple[Band, ...], dt: float, trackers: list | None = None,
                  update_trackers: bool = True):
-        """trackers: one per band, each with update(sample), coast() and omega (flc.WFLC by default;
-        period.AutocorrelationTracker); another row's, shared, with update_trackers False (the same
+        """trackers: one per band, each with update(sample), coast(), omega and locked
+        (period.AutocorrelationTracker by default); another row's, shared, with update_trackers False (the same
         heart and breath seen on several axes: this row then runs its filter only)."""
         if not len(bank.harmonics) == len(bank.process_std) == len(bands):
             raise ValueError("OscillatorBank needs one harmonics count and one process_std per band")
         if any(a.f0_hz >= b.f0_hz for a, b in zip(bands, bands[1:])):
             raise ValueError("bands must be ordered from slow to fast")
         self.bank, self.dt = bank, dt
-        # WFLC's power floor: the noise's
-        self.trackers = trackers if trackers is not None else [WFLC(b, dt, bank.noise_std ** 2) for b in bands]
+        self.trackers = trackers if trackers is not None else [AutocorrelationTracker(b, dt) for b in bands]
         self._update_trackers = update_trackers
         n = 2 * sum(bank.harmonics)
         self.kf = KalmanFilter(dim_x=n + 1, dim_z=1)
@@ -87,6 +84,11 @@ class HarmonicPredictor:
         self._component = np.zeros((len(bands), n + 1))
         for c, (lo, hi) in enumerate(zip(ends[:-1], ends[1:])):
             self._component[c, lo:hi:2] = 1.0
+
+    @property
+    def locked(self) -> bool:
+        """Every band's tracker locked (period.py): the model's rates can be relied on."""
+        return all(t.locked for t in self.trackers)
 
     @property
     def omegas(self) -> np.ndarray:

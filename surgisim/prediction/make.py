@@ -1,24 +1,23 @@
 """The predictor a scenario asks for, for one row of a disturbance (control/compensation.py)."""
 from dataclasses import replace
 
-from surgisim.prediction import flc
+from surgisim.prediction import bands as physiology
 from surgisim.prediction.baselines import LastSample, RepetitiveAt
 from surgisim.prediction.harmonic import HarmonicPredictor, OscillatorBank, scaled
-from surgisim.prediction.period import AutocorrelationTracker
 
 BREATHING_ALONE_HARMONICS = 5
 
 
 def make_predictor(kind: str, dt: float, breathing_hz: float, heart_hz: float, units_per_metre: float,
-                   tracking: str = "wflc", rhythm: HarmonicPredictor | None = None,
+                   rhythm: HarmonicPredictor | None = None,
                    defaults: OscillatorBank = OscillatorBank()):
     """One row's predictor, sampled every dt s: the harmonic bank on the components with a
     nominal rate (Hz, 0: absent), its trackers starting there, its noise scaled to the row's
     units (units_per_metre: pixels per metre of motion, 1 for metres); or a baseline: the
     repetitive predictor one nominal period back (the heart's if modelled), the last sample.
-    tracking: the fundamentals by "wflc" (flc.py) or "autocorrelation" (period.py); rhythm:
-    another row's harmonic predictor whose trackers this one shares; defaults: the bank's
-    harmonics (breathing, heart) and noise densities, in metres."""
+    rhythm: another row's harmonic predictor whose trackers this one shares; defaults: the bank's
+    harmonics (breathing, heart) and noise densities, in metres. The fundamentals are tracked
+    by autocorrelation (period.py)."""
     if kind == "last_sample":
         return LastSample()
     if kind == "repetitive":
@@ -26,8 +25,8 @@ def make_predictor(kind: str, dt: float, breathing_hz: float, heart_hz: float, u
     bands, harmonics, stds = [], [], []
     # Without a heartbeat, breathing's 4th and 5th harmonics (about 1 Hz) are free to model its fast inhale.
     n_breathing = defaults.harmonics[0] if heart_hz > 0 else BREATHING_ALONE_HARMONICS
-    for rate, band, n, std in ((breathing_hz, flc.BREATHING, n_breathing, defaults.process_std[0]),
-                               (heart_hz, flc.HEART, defaults.harmonics[1], defaults.process_std[1])):
+    for rate, band, n, std in ((breathing_hz, physiology.BREATHING, n_breathing, defaults.process_std[0]),
+                               (heart_hz, physiology.HEART, defaults.harmonics[1], defaults.process_std[1])):
         if rate > 0:
             bands.append(replace(band, f0_hz=rate))
             harmonics.append(n)
@@ -36,5 +35,4 @@ def make_predictor(kind: str, dt: float, breathing_hz: float, heart_hz: float, u
     bank = scaled(bank, units_per_metre)
     if rhythm is not None:
         return HarmonicPredictor(bank, tuple(bands), dt, rhythm.trackers, update_trackers=False)
-    trackers = [AutocorrelationTracker(b, dt) for b in bands] if tracking == "autocorrelation" else None
-    return HarmonicPredictor(bank, tuple(bands), dt, trackers)
+    return HarmonicPredictor(bank, tuple(bands), dt)

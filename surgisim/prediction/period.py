@@ -2,31 +2,44 @@
 (seed 003: the breathing period estimated online for repetitive control; the heart's fundamental
 for the harmonic predictor).
 
-Period: the lag L in [min, max] at which the normalised correlation of the signal's last
-W = segment L samples with the W that came L before them (each channel's mean over those L + W
-removed, channels summed: the newest data only, so that what came before the rhythm settled
-does not bias it) has its highest interior local maximum above min_correlation, refined by a
-parabola; None until such a peak shows (the caller falls back on a nominal period). segment 1
-compares whole periods; a shorter one sees a change of rate sooner (the data of the old rate
-leave a window of L + W), with more noise.
+Period: the normalised correlation r(L) of the signal's last W = segment max samples with the W
+that came L before them (each channel's mean over those L + W removed, channels summed: the
+newest data only, so that what came before the rhythm settled does not bias it), over lags L in
+[min, max]; its interior local maxima above min_correlation are the candidates. A periodic
+signal correlates as well at 2, 3, ... periods as at one, so picking the highest peak locks on
+half or a third of the rate whenever the range admits it (a 1.6 Hz heart in a 0.65-2.5 Hz band
+did). The period is the shortest candidate whose peak is within OCTAVE_TOLERANCE of the highest
+(the harmonic-sieve rule of pitch detectors, e.g. YIN's first dip, de Cheveigne & Kawahara 2002),
+refined by a parabola; None until a candidate shows (the caller falls back on a nominal period).
+A peak at half that lag but below the tolerance is the waveform's second harmonic, not the
+rate. segment 1 compares whole periods; a shorter one sees a change of rate sooner (the data of
+the old rate leave a window of L + W), with more noise.
 
-AutocorrelationTracker: a fundamental tracked that way (flc.WFLC's interface: update(sample)
-at a fixed rate, coast(), omega in rad/s; an alternative that cannot run away on a signal that
-starts still or ramps up, as the WFLC's loop can). The samples pass the band's prefilter
-(flc.Band: a low-pass for breathing, a high-pass for the heart); a low-passed signal is kept
+AutocorrelationTracker: a fundamental tracked that way (update(sample) at a fixed rate,
+coast(), omega in rad/s, locked). It finds the rate anywhere in its band whatever it starts
+from, where an adaptive oscillator (a WFLC, Riviere et al. 1998, which surgisim used before)
+locks only near its start and can run away on a signal that starts still or ramps up. The
+samples pass the band's prefilter (bands.Band: a low-pass for breathing, a high-pass for the
+heart); a low-passed signal is kept
 decimated to SAMPLES_PER_CUTOFF samples per period of its cutoff. Every every_s
 the period is estimated over the band's admissible periods (1 / f_max .. 1 / f_min) from a
 window of twice the longest; until a peak shows, omega stays where it was (the band's f0 at
-first). Its segment is the band's (flc.Band.segment): after a +10% heart-rate step
-(heart_tracking) whole periods took 1.5 s to follow it, a third of one about 1 s. Units: the
-signal's own, seconds, rad/s.
+first), and it is the median of the last LOCK_ESTIMATES found. Its segment is the band's
+(bands.Band.segment, in longest admissible periods, the same window W for every lag so that
+their correlations compare): a short one sees a rate step sooner. Lock: the tracker is locked while its last LOCK_ESTIMATES estimates
+all found a period and agree within LOCK_SPREAD (relative); unlocked at the start, when no peak
+shows, and while a change of rate settles. A caller that relies on the rate (control/
+compensation.py) hands back to feedback while unlocked. Units: the signal's own, seconds, rad/s.
 """
 import numpy as np
 
-from surgisim.prediction.flc import Band, butterworth, filter_step
+from surgisim.prediction.bands import Band, butterworth, filter_step
 
 MIN_CORRELATION = 0.3     # the tracker's peak threshold (the heart's harmonics lower the fundamental's peak)
+OCTAVE_TOLERANCE = 0.7    # a shorter lag's peak at least this share of the highest is the period
 SAMPLES_PER_CUTOFF = 10   # a low-passed signal is kept at this many samples per cutoff period
+LOCK_ESTIMATES = 3        # consecutive estimates that must agree ...
+LOCK_SPREAD = 0.08        # ... within this (max / min - 1) for a lock
 
 
 def estimate_period(x: np.ndarray, dt: float, min_s: float, max_s: float,
@@ -39,7 +52,7 @@ def estimate_period(x: np.ndarray, dt: float, min_s: float, max_s: float,
     lags = np.arange(lo - 1, hi + 2)
     r = np.empty(len(lags))
     for i, lag in enumerate(lags):
-        w = max(2, round(segment * lag))
+        w = max(2, round(segment * hi))
         recent = x[-(lag + w):] - x[-(lag + w):].mean(axis=0)
         a, b = recent[lag:], recent[:w]
         denominator = np.sqrt(np.sum(a * a) * np.sum(b * b))
@@ -47,7 +60,8 @@ def estimate_period(x: np.ndarray, dt: float, min_s: float, max_s: float,
     peaks = [i for i in range(1, len(r) - 1) if r[i] >= r[i - 1] and r[i] > r[i + 1] and r[i] >= min_correlation]
     if not peaks:
         return None
-    i = max(peaks, key=lambda k: r[k])
+    best = max(r[k] for k in peaks)
+    i = min(k for k in peaks if r[k] >= OCTAVE_TOLERANCE * best)
     curvature = r[i - 1] - 2 * r[i] + r[i + 1]
     offset = 0.5 * (r[i - 1] - r[i + 1]) / curvature if curvature < 0 else 0.0
     return float((lags[i] + offset) * dt)
@@ -67,6 +81,8 @@ class AutocorrelationTracker:
         self._samples = self._kept = 0
         self._every = max(1, int(round(every_s / dt)))
         self._last = 0.0
+        self._estimates: list = []         # the last LOCK_ESTIMATES periods (None: no peak)
+        self.locked = False
 
     def update(self, s: float) -> None:
         """Take one raw sample s."""
@@ -88,5 +104,8 @@ class AutocorrelationTracker:
                 if self._kept >= len(self._window) else self._window[:n]
             period = estimate_period(recent[:, None], self.dt, 1.0 / self.band.f_max_hz, 1.0 / self.band.f_min_hz,
                                      MIN_CORRELATION, self.band.segment)
+            self._estimates = (self._estimates + [period])[-LOCK_ESTIMATES:]
+            found = [p for p in self._estimates if p is not None]
             if period is not None:
-                self.omega = 2 * np.pi / period
+                self.omega = 2 * np.pi / float(np.median(found))
+            self.locked = (len(found) == LOCK_ESTIMATES and max(found) / min(found) - 1 <= LOCK_SPREAD)

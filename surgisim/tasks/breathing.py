@@ -58,6 +58,7 @@ class Breathing(Loop):
         self.measured_px: list = []     # per processed frame: (u, v), nan when lost
         self.true_px: list = []         # per processed frame (truth)
         self.predictions: list = []     # per control step: (time predicted for, d_hat (2,)) in pixels
+        self.rates: list = []           # per control step while locked: (t, the tracked breathing rate Hz)
         if recorder is not None:
             recorder.start(self)
 
@@ -87,6 +88,9 @@ class Breathing(Loop):
         out[INPUTS] = ctl.command(self.t, self.q[INPUTS])
         if ctl.last_prediction is not None and ctl.last_prediction[0] == self.t + self.lead_s:
             self.predictions.append(ctl.last_prediction)
+        predictor = ctl.predictors[0]
+        if isinstance(predictor, HarmonicPredictor) and predictor.locked:
+            self.rates.append((self.t, predictor.omegas[0] / (2 * np.pi)))
         return out
 
     def true_disturbance_px(self, t: float) -> np.ndarray:
@@ -95,22 +99,31 @@ class Breathing(Loop):
         return self.intrinsics.project(cP)
 
     def task_metrics(self) -> dict:
+        """Scored from the motion's ramp end ("whole") and from three breaths later ("settled");
+        the residual's RMS about the desired pixel (a constant offset counts; it is also reported
+        alone), the disturbance's about its mean."""
         sc, ctl = self.scenario, self.scenario.controller
-        settle = sc.motion.start_s + sc.motion.ramp_s + SETTLE_PERIODS / max(sc.motion.breathing_hz, 1e-9)
+        ramped = sc.motion.start_s + sc.motion.ramp_s
+        settle = ramped + SETTLE_PERIODS / max(sc.motion.breathing_hz, 1e-9)
         t = np.array(self.history.frame_t)
         after = t >= settle
         out = {"mode": ctl.mode, "predictor": ctl.predictor, "settle_s": settle,
-               "features_lost_frames": int(np.isnan(np.array(self.measured_px)[:, 0]).sum())}
+               "features_lost_frames": int(np.isnan(np.array(self.measured_px)[:, 0]).sum()),
+               "time_unlocked_s": self.controller.unlocked_s}
         if not after.any():
             return out
         K = self.intrinsics
-        true_px = np.array(self.true_px)[after]
-        disturbance = np.array([self.true_disturbance_px(ti) for ti in t[after]])
-        residual = true_px - self.desired_px
+        disturbance_all = np.array([self.true_disturbance_px(ti) for ti in t])
+        residual_all = np.array(self.true_px) - self.desired_px
+        whole = t >= ramped
+        out["residual_ratio_whole"] = m.rms(residual_all[whole]) / m.rms(
+            disturbance_all[whole] - disturbance_all[whole].mean(axis=0))
+        disturbance, residual = disturbance_all[after], residual_all[after]
         depth = np.array([(np.linalg.inv(M) @ np.append(self.mark_point(ti), 1.0))[2]
                           for M, ti in zip(np.array(self.history.wMc)[after], t[after])])
         mm_per_px = 1e3 * depth / K.fx
         out.update(rms_disturbance_px=m.rms(disturbance - disturbance.mean(axis=0)), rms_residual_px=m.rms(residual),
+                   residual_offset_px=float(np.linalg.norm(residual.mean(axis=0))),
                    rms_disturbance_mm=m.rms((disturbance - disturbance.mean(axis=0)) * mm_per_px[:, None]),
                    rms_residual_mm=m.rms(residual * mm_per_px[:, None]))
         out["residual_ratio"] = out["rms_residual_px"] / out["rms_disturbance_px"]
@@ -120,8 +133,8 @@ class Breathing(Loop):
             errors = np.array([d - self.true_disturbance_px(ti) for ti, d in predicted])
             out["prediction_rms_px"] = m.rms(errors)
             out["prediction_rms_mm"] = out["prediction_rms_px"] * float(np.mean(mm_per_px))
-        predictor = self.controller.predictors[0]
-        if isinstance(predictor, HarmonicPredictor) and self.organ.motion is not None:
-            true_hz = rhythms(self.organ.motion, self.t).breathing_hz
-            out["freq_error_hz"] = float(abs(predictor.omegas[0] / (2 * np.pi) - true_hz))
+        rates = [(ti, hz) for ti, hz in self.rates if ti >= settle]
+        if rates and self.organ.motion is not None:
+            ti, hz = np.array(rates).T
+            out["freq_error_ratio"] = float(np.median(np.abs(hz / rhythms(self.organ.motion, ti).breathing_hz - 1)))
         return out

@@ -43,7 +43,7 @@ from surgisim.sections import TASKS
 from surgisim.vision.tracking import PatchParams, PatchTracker
 
 SETTLE_PERIODS = 3       # breathing periods the repetitive controller learns before the overall residual
-CONVERGED_RATIO = 0.1    # periods_to_converge: the first period at or below this residual ratio
+CONVERGED_RATIO = 0.1    # periods_to_converge: the first period from which every one stays at or below this ratio
 
 
 def transmission(section) -> CableTransmission:
@@ -194,7 +194,9 @@ class Endoscope(CameraWorld):
             inside = (t >= start + k * period) & (t < start + (k + 1) * period)
             rms_per.append(m.rms(residual[inside]))
             ratios.append(rms_per[-1] / m.rms(disturbance[inside] - mean))
-        converged = next((k + 1 for k, r in enumerate(ratios) if r <= CONVERGED_RATIO), None)
+        # converged: the first period from which every later one stays at or below the bound
+        last_above = max((k for k, r in enumerate(ratios) if not r <= CONVERGED_RATIO), default=-1)
+        converged = last_above + 2 if last_above + 1 < len(ratios) else None
         return {"rms_residual_per_period_px": rms_per, "residual_ratio_per_period": ratios,
                 "periods_to_converge": converged}
 
@@ -215,6 +217,8 @@ class Endoscope(CameraWorld):
             residual = np.array(self.true_px) - self.desired_px
             disturbance = np.array([self.target_px(self.wMc_ref, ti) for ti in t])
             out.update(self.period_metrics(t, residual, disturbance))
+            whole = t >= mo.start_s + mo.ramp_s
+            out["residual_ratio_whole"] = m.rms(residual[whole]) / m.rms(disturbance[whole] - disturbance[whole].mean(axis=0))
             after = t >= mo.start_s + mo.ramp_s + SETTLE_PERIODS / mo.breathing_hz
             if after.any():
                 out["rms_residual_px"] = m.rms(residual[after])

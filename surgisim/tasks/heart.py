@@ -57,6 +57,7 @@ class HeartTracking(Krupa):
         self.surface: list = []                    # beam points swept over the still tissue before the take-over
         self.normal: np.ndarray | None = None      # the tissue's normal there, fitted at the take-over
         self.track: list[dict] = []                # per control step while tracking (truth, predictions)
+        self.mark_lost_frames = 0                  # laser frames with the spot centre but not the whole mark
 
     def tip(self, q: np.ndarray) -> np.ndarray:
         return self.holder.tool_pose(q)[:3, 3]
@@ -71,6 +72,7 @@ class HeartTracking(Krupa):
             return det
         blob = find_marker(cv2.cvtColor(frame.image, cv2.COLOR_RGB2HSV), self.mark_detector)
         if blob is None or blob.clipped:
+            self.mark_lost_frames += 1
             return det
         wMtip = self.holder.tool_pose(frame.encoders)
         P = beam_point(self.wMc, self.intrinsics, self.centre.value, wMtip)
@@ -104,8 +106,7 @@ class HeartTracking(Krupa):
         # The vertical row sees the most of both rhythms: its trackers give every row's fundamentals.
         bank = replace(OscillatorBank(), harmonics=tuple(int(n) for n in tr.harmonics),
                        process_std=tuple(tr.process_std))
-        vertical = make_predictor(tr.predictor, sample_s, tr.breathing_hz, tr.heart_hz, 1.0, "autocorrelation",
-                                  defaults=bank)
+        vertical = make_predictor(tr.predictor, sample_s, tr.breathing_hz, tr.heart_hz, 1.0, defaults=bank)
         rhythm = vertical if isinstance(vertical, HarmonicPredictor) else None
         predictors = [make_predictor(tr.predictor, sample_s, tr.breathing_hz, tr.heart_hz, 1.0, rhythm=rhythm,
                                      defaults=bank) for _ in range(2)] + [vertical]
@@ -141,34 +142,46 @@ class HeartTracking(Krupa):
     def _record_truth(self) -> None:
         wMtip = self.link_pose("tip")
         hit = self.scene.ray_cast(wMtip[:3, 3] + 1e-4 * wMtip[:3, 2], wMtip[:3, 3] + 0.5 * wMtip[:3, 2])
+        vertical = self.compensator.predictors[2]
         record = {"t": self.t, "target": self.true_target(self.t), "tip": wMtip[:3, 3],
-                  "spot": None if hit is None else np.asarray(hit[0])}
+                  "spot": None if hit is None else np.asarray(hit[0]), "locked": self.compensator.locked,
+                  "heart_hz": vertical.omegas[-1] / (2 * np.pi) if isinstance(vertical, HarmonicPredictor) else None}
         if self.compensator.last_prediction is not None:
             record["predicted_for"], d_hat = self.compensator.last_prediction
             record["target_hat"] = d_hat + self.x_ref
         self.track.append(record)
 
     def task_metrics(self) -> dict:
+        """Scored from the compensated run's start (the take-over, or the motion's ramp end if
+        later: "whole") and from the settling time (two breaths later: "settled"), both up to the
+        rate step; the residual's RMS about zero (a constant offset counts; it is also reported
+        alone), the disturbance's about its mean."""
         out = super().task_metrics()
         sc, tr = self.scenario, self.scenario.tracking
-        out.update(mode=sc.controller.mode, predictor=tr.predictor, final_stage="track" if self.compensator else out["final_stage"])
+        out.update(mode=sc.controller.mode, predictor=tr.predictor, final_stage="track" if self.compensator else out["final_stage"],
+                   mark_lost_frames=self.mark_lost_frames)
         motion = sc.motion
         breathing_period = 1.0 / motion.breathing_hz if motion.breathing_hz > 0 else 0.0
         settle = max(motion.start_s + motion.ramp_s + SETTLE_BREATHS * breathing_period, tr.start_s)
         out["settle_s"] = settle
         if not self.track:
             return out
+        out["time_unlocked_s"] = self.compensator.unlocked_s
         t = np.array([r["t"] for r in self.track])
         target = np.array([r["target"] for r in self.track])
         tip = np.array([r["tip"] for r in self.track])
         step_t = motion.rate_step_s if motion.rate_step else np.inf
         window = (t >= settle) & (t < step_t)
-        if not window.any():
-            return out
+        whole = (t >= max(motion.start_s + motion.ramp_s, self.t_ref)) & (t < step_t)
         disturbance = 1e3 * (target - target[0])
         residual = 1e3 * ((target - tip) - (target[0] - tip[0]))
+        if whole.any():
+            out["residual_ratio_whole"] = m.rms(residual[whole]) / m.rms(disturbance[whole] - disturbance[whole].mean(axis=0))
+        if not window.any():
+            return out
         out["rms_disturbance_mm"] = m.rms(disturbance[window] - disturbance[window].mean(axis=0))
-        out["rms_residual_mm"] = m.rms(residual[window] - residual[window].mean(axis=0))
+        out["rms_residual_mm"] = m.rms(residual[window])
+        out["residual_offset_mm"] = float(np.linalg.norm(residual[window].mean(axis=0)))
         out["residual_ratio"] = out["rms_residual_mm"] / out["rms_disturbance_mm"]
         offsets = [r["spot"] - r["target"] for k, r in enumerate(self.track) if r["spot"] is not None and window[k]]
         if offsets:
@@ -178,20 +191,22 @@ class HeartTracking(Krupa):
         errors = [(r["target_hat"] - target[0]) - (self.true_target(r["predicted_for"]) - self.true_target(self.t_ref))
                   for r in self.track if "target_hat" in r and settle <= r["predicted_for"] < min(step_t, self.t)]
         if errors:
-            errors = 1e3 * np.array(errors)
-            out["prediction_rms_mm"] = m.rms(errors - errors.mean(axis=0))
-        predictor = self.compensator.predictors[2]
-        if isinstance(predictor, HarmonicPredictor) and motion.heart_hz > 0:
-            true_hz = float(np.ravel(rhythms(self.organ.motion, np.array([self.t])).heart_hz)[0])
-            out["freq_error_hz"] = float(abs(predictor.omegas[-1] / (2 * np.pi) - true_hz))
+            out["prediction_rms_mm"] = m.rms(1e3 * np.array(errors))
+        locked = np.array([r["locked"] and r["heart_hz"] is not None for r in self.track])
+        if motion.heart_hz > 0 and (locked & (t >= settle)).any():
+            # the tracked rate against the mean rate, after the settling time, while locked (the step included)
+            use = locked & (t >= settle)
+            true_hz = rhythms(self.organ.motion, t[use]).heart_hz
+            tracked = np.array([r["heart_hz"] for r, u in zip(self.track, use) if u])
+            out["freq_error_ratio"] = float(np.median(np.abs(tracked / true_hz - 1)))
         beat = 1.0 / motion.heart_hz if motion.heart_hz > 0 else breathing_period
         if np.isfinite(step_t) and t[-1] > step_t + 2 * STEP_WINDOW_BEATS * beat:
             before = out["rms_residual_mm"]
-            centred = residual - residual[window].mean(axis=0)
             # residual RMS over one beat, sliding, after the step
             starts = t[(t >= step_t) & (t <= t[-1] - beat)]
-            windowed = np.array([m.rms(centred[(t >= s) & (t < s + beat)]) for s in starts])
+            windowed = np.array([m.rms(residual[(t >= s) & (t < s + beat)]) for s in starts])
             out["step_residual_ratio"] = float(windowed.max() / before)
             above = starts[windowed > 1.2 * before]
             out["recovery_time_s"] = float(above[-1] + beat - step_t) if len(above) else 0.0
+            out["recovery_beats"] = out["recovery_time_s"] * motion.heart_hz * (1 + motion.rate_step)
         return out

@@ -224,9 +224,10 @@ class Krupa(Loop):
         margins = [x for x in self.stability if np.isfinite(x)]
         if margins:
             out["jw_stable"] = bool(min(margins) > 0)
-        laser_frames = [f for f in self.frames if f["group"] == "laser" and not np.isnan(f["truth"]["centre_px"][0])]
-        if laser_frames:
-            out["final_error_px"] = float(np.linalg.norm(laser_frames[-1]["truth"]["centre_px"] - self.desired_px))
+        laser_frames = [f for f in self.frames if f["group"] == "laser"]
+        if laser_frames:   # the last laser frame's: a centre out of view there fails (None), not an earlier frame's
+            centre = laser_frames[-1]["truth"]["centre_px"]
+            out["final_error_px"] = None if np.isnan(centre[0]) else float(np.linalg.norm(centre - self.desired_px))
         depth_frames = [f for f in self.frames if f["depth"] is not None and f["truth"]["depth_m"] is not None]
         if depth_frames:
             last = depth_frames[-1]

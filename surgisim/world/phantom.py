@@ -13,6 +13,7 @@ import cv2
 import numpy as np
 import pinocchio as pin
 
+from surgisim.fields import resolve
 from surgisim.world import motion as mo
 
 
@@ -41,24 +42,30 @@ def load_obj(obj: Path, texture: Path) -> Mesh:
     return Mesh(np.array(v), np.array(f), np.array(vt), rgb)
 
 
-def motion_from_section(section, seed: int) -> mo.Motion | None:
-    """The world/motion.py model of a [motion] table (sections.OrganMotion); None when still."""
+def motion_from_section(section, seed: int, horizon_s: float) -> mo.Motion | None:
+    """The world/motion.py model of a [motion] table (sections.OrganMotion), scheduled over
+    horizon_s; None when still."""
     step_heart = section.heart_hz > 0
-    def rhythm(rate_hz: float, stepped: bool) -> mo.Rhythm:
+
+    def rhythm(rate_hz: float, stepped: bool, variability: float) -> mo.Rhythm:
         return mo.Rhythm(rate_hz, section.rate_drift, step=section.rate_step if stepped else 0.0,
-                         step_time_s=section.rate_step_s if stepped and section.rate_step else math.inf)
+                         step_time_s=section.rate_step_s if stepped and section.rate_step else math.inf,
+                         cycle_variability=variability)
     breathing = heart = None
     if section.breathing_hz > 0:
-        breathing = mo.Breathing(rhythm(section.breathing_hz, not step_heart), section.breathing_pp_m,
-                                 section.breathing_n, direction=section.breathing_direction,
+        breathing = mo.Breathing(rhythm(section.breathing_hz, not step_heart, section.breathing_period_variability),
+                                 section.breathing_pp_m, section.breathing_n, direction=section.breathing_direction,
                                  rotation=math.radians(section.breathing_rotation_deg),
-                                 amplitude_variability=section.amplitude_variability)
+                                 amplitude_variability=section.breathing_depth_variability)
     if step_heart:
-        heart = mo.Heartbeat(rhythm(section.heart_hz, True), section.heart_pp_m, section.heart_harmonics,
+        heart = mo.Heartbeat(rhythm(section.heart_hz, True, section.heart_rr_variability), section.heart_pp_m,
+                             section.heart_systole_s, section.heart_amplitude_variability, section.heart_rsa,
                              early_probability=section.early_beat_probability)
-    if breathing is None and heart is None:
+    profile = resolve(section.profile) if section.profile else None
+    if breathing is None and heart is None and profile is None:
         return None
-    return mo.make_motion(mo.MotionConfig(breathing, heart, centre=section.centre_m, seed=seed))
+    return mo.make_motion(mo.MotionConfig(breathing, heart, profile, centre=section.centre_m, seed=seed,
+                                          horizon_s=horizon_s))
 
 
 class MovingOrgan:
