@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 
-.PHONY: demo test bench clean
+.PHONY: demo test bench robustness clean
 
 $(STAMP): pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
@@ -20,5 +20,9 @@ test: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/surgisim bench laparoscope_centering krupa_retrieval uncalibrated_reach alignment_task berry_navigation breathing_laparoscope endoscope_breathing heart_tracking --output bench-results.json
 
+# Long acceptance runs over seeds and conditions (ROBUSTNESS.md): hours on a 2-core machine.
+robustness: $(STAMP)
+	$(BIN)/python scripts/robustness.py $(STUDIES)
+
 clean:
-	rm -rf $(VENV) recordings bench-results.json
+	rm -rf $(VENV) recordings bench-results.json robustness

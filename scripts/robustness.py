@@ -28,7 +28,7 @@ HEART_METRICS = ("residual_ratio", "residual_ratio_whole", "residual_offset_mm",
                  "time_unlocked_s", "recovery_beats", "step_residual_ratio")
 STUDIES = {
     # issue 12's acceptance: heart over rates x breathing x seeds, predictive and feedback alone
-    "heart": dict(scenario="heart_tracking", seeds=range(3), metrics=HEART_METRICS,
+    "heart": dict(scenario="heart_tracking", seeds=range(3), metrics=HEART_METRICS + ("rms_disturbance_mm",),
                   grid={"motion.heart_hz": [1.0, 1.3, 1.6, 1.9], "motion.breathing_hz": [0.2, 0.3]}),
     "heart_feedback": dict(scenario="heart_tracking", seeds=range(3), metrics=("residual_ratio", "residual_ratio_whole"),
                            grid={"motion.heart_hz": [1.0, 1.3, 1.6, 1.9], "motion.breathing_hz": [0.2, 0.3]},
@@ -39,6 +39,7 @@ STUDIES = {
     "endoscope": dict(scenario="endoscope_breathing", seeds=range(10),
                       metrics=("residual_ratio", "residual_ratio_whole", "periods_to_converge")),
 }
+STUDIES["heart_tracking"] = dict(scenario="heart_tracking", seeds=range(10), metrics=HEART_METRICS)
 for name in ("laparoscope_centering", "krupa_retrieval", "uncalibrated_reach", "alignment_task", "berry_navigation"):
     STUDIES[name] = dict(scenario=name, seeds=range(10), metrics=())
 STUDIES["breathing_seeds"] = dict(scenario="breathing_laparoscope", seeds=range(10), metrics=("residual_ratio",))
@@ -68,7 +69,7 @@ def one_run(scenario: str, overrides: tuple, seed: int) -> dict:
 
 
 def conditions(study: dict) -> list[tuple]:
-    keys = list(study["grid"])
+    keys = list(study.get("grid", {}))
     fixed = tuple(study.get("fixed", ()))
     return [fixed + tuple(f"{k}={v}" for k, v in zip(keys, values))
             for values in itertools.product(*(study["grid"][k] for k in keys))] if keys else [fixed]

@@ -109,7 +109,7 @@ def test_console_script_gives_no_traceback(tmp_path):
     exe = ROOT / ".venv" / "bin" / "surgisim"
     cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "surgisim.cli"]
     out = subprocess.run(cmd + ["run", "laparoscope_centering", "--set", "camera.fx=-3", "--no-record"],
-                         capture_output=True, text=True, timeout=120)
+                         capture_output=True, text=True, timeout=600)   # guards a hang: 3 s idle
     assert out.returncode == 2
     assert "Traceback" not in out.stderr and out.stderr.strip().count("\n") == 0
     assert "camera.fx: expected a finite number > 0" in out.stderr

@@ -87,8 +87,11 @@ class HarmonicPredictor:
 
     @property
     def locked(self) -> bool:
-        """Every band's tracker locked (period.py): the model's rates can be relied on."""
-        return all(t.locked for t in self.trackers)
+        """The fastest band's tracker locked (period.py): its rate's errors dominate a short
+        horizon's (at 8 ms, 20% off a 0.25 Hz breath moves its phase by 0.003 rad, off a 1.2 Hz
+        beat's 6th harmonic by 0.07 rad); a slower band runs on its nominal rate until it
+        locks, the bank's process noise following its phase."""
+        return self.trackers[-1].locked
 
     @property
     def omegas(self) -> np.ndarray:

@@ -24,11 +24,12 @@ heart); a low-passed signal is kept
 decimated to SAMPLES_PER_CUTOFF samples per period of its cutoff. Every every_s
 the period is estimated over the band's admissible periods (1 / f_max .. 1 / f_min) from a
 window of twice the longest; until a peak shows, omega stays where it was (the band's f0 at
-first), and it is the median of the last LOCK_ESTIMATES found. Its segment is the band's
+first), and it is the median of the last LOCK_ESTIMATES found (one outlier does not move it). Its segment is the band's
 (bands.Band.segment, in longest admissible periods, the same window W for every lag so that
-their correlations compare): a short one sees a rate step sooner. Lock: the tracker is locked while its last LOCK_ESTIMATES estimates
-all found a period and agree within LOCK_SPREAD (relative); unlocked at the start, when no peak
-shows, and while a change of rate settles. A caller that relies on the rate (control/
+their correlations compare): a short one sees a rate step sooner. Lock: the tracker is locked while all but one of its last LOCK_ESTIMATES
+estimates found a period within LOCK_SPREAD (relative) of their median, and its window is full
+(two of the longest periods: on less, a signal that ramps in gave false locks on half or twice
+the rate); unlocked at the start, when no peak shows, and while a change of rate settles. A caller that relies on the rate (control/
 compensation.py) hands back to feedback while unlocked. Units: the signal's own, seconds, rad/s.
 """
 import numpy as np
@@ -36,10 +37,10 @@ import numpy as np
 from surgisim.prediction.bands import Band, butterworth, filter_step
 
 MIN_CORRELATION = 0.3     # the tracker's peak threshold (the heart's harmonics lower the fundamental's peak)
-OCTAVE_TOLERANCE = 0.7    # a shorter lag's peak at least this share of the highest is the period
+OCTAVE_TOLERANCE = 0.6       # a shorter lag's peak at least this share of the highest is the period
 SAMPLES_PER_CUTOFF = 10   # a low-passed signal is kept at this many samples per cutoff period
-LOCK_ESTIMATES = 3        # consecutive estimates that must agree ...
-LOCK_SPREAD = 0.08        # ... within this (max / min - 1) for a lock
+LOCK_ESTIMATES = 5        # of the last estimates, all but one must find a period ...
+LOCK_SPREAD = 0.04        # ... within this of their median for a lock
 
 
 def estimate_period(x: np.ndarray, dt: float, min_s: float, max_s: float,
@@ -106,6 +107,10 @@ class AutocorrelationTracker:
                                      MIN_CORRELATION, self.band.segment)
             self._estimates = (self._estimates + [period])[-LOCK_ESTIMATES:]
             found = [p for p in self._estimates if p is not None]
-            if period is not None:
-                self.omega = 2 * np.pi / float(np.median(found))
-            self.locked = (len(found) == LOCK_ESTIMATES and max(found) / min(found) - 1 <= LOCK_SPREAD)
+            if found:
+                median = float(np.median(found))
+                self.omega = 2 * np.pi / median
+                agree = sum(abs(p / median - 1) <= LOCK_SPREAD for p in found)
+                self.locked = self._kept >= len(self._window) and agree >= LOCK_ESTIMATES - 1
+            else:
+                self.locked = False

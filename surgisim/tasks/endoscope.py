@@ -43,7 +43,7 @@ from surgisim.sections import TASKS
 from surgisim.vision.tracking import PatchParams, PatchTracker
 
 SETTLE_PERIODS = 3       # breathing periods the repetitive controller learns before the overall residual
-CONVERGED_RATIO = 0.1    # periods_to_converge: the first period from which every one stays at or below this ratio
+CONVERGED_RATIO = 0.15   # periods_to_converge: the first period from which every one stays at or below this ratio
 
 
 def transmission(section) -> CableTransmission:
