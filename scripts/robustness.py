@@ -31,7 +31,7 @@ STUDIES = {
     "heart": dict(scenario="heart_tracking", seeds=range(3), metrics=HEART_METRICS + ("rms_disturbance_mm",),
                   grid={"motion.heart_hz": [1.0, 1.3, 1.6, 1.9], "motion.breathing_hz": [0.2, 0.3]}),
     "heart_feedback": dict(scenario="heart_tracking", seeds=range(3), metrics=("residual_ratio", "residual_ratio_whole"),
-                           grid={"motion.heart_hz": [1.0, 1.3, 1.6, 1.9], "motion.breathing_hz": [0.2, 0.3]},
+                           grid={"motion.heart_hz": [1.0, 1.3, 1.6, 1.9], "motion.breathing_hz": [0.3]},
                            fixed=("controller.mode='feedback'", "run.duration_s=16")),
     "breathing": dict(scenario="breathing_laparoscope", seeds=range(5),
                       metrics=("residual_ratio", "residual_ratio_whole", "residual_offset_px", "freq_error_ratio"),

@@ -202,11 +202,19 @@ class HeartTracking(Krupa):
         beat = 1.0 / motion.heart_hz if motion.heart_hz > 0 else breathing_period
         if np.isfinite(step_t) and t[-1] > step_t + 2 * STEP_WINDOW_BEATS * beat:
             before = out["rms_residual_mm"]
-            # residual RMS over one beat, sliding, after the step
-            starts = t[(t >= step_t) & (t <= t[-1] - beat)]
-            windowed = np.array([m.rms(residual[(t >= s) & (t < s + beat)]) for s in starts])
+
+            def one_beat(lo: float, hi: float) -> tuple[np.ndarray, np.ndarray]:
+                """Residual RMS over one beat, sliding, for windows starting in [lo, hi]."""
+                starts = t[(t >= lo) & (t <= hi)]
+                return starts, np.array([m.rms(residual[(t >= s) & (t < s + beat)]) for s in starts])
+
+            starts, windowed = one_beat(step_t, t[-1] - beat)
             out["step_residual_ratio"] = float(windowed.max() / before)
-            above = starts[windowed > 1.2 * before]
+            # recovered: back within the range the one-beat RMS had before the step (the beats vary
+            # beat to beat), and within 1.2x the settled RMS at least
+            _, prior = one_beat(settle, step_t - beat)
+            bound = max(1.2 * before, prior.max()) if prior.size else 1.2 * before
+            above = starts[windowed > bound]
             out["recovery_time_s"] = float(above[-1] + beat - step_t) if len(above) else 0.0
             out["recovery_beats"] = out["recovery_time_s"] * motion.heart_hz * (1 + motion.rate_step)
         return out
