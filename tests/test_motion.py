@@ -355,3 +355,19 @@ def test_drive_response_time_constant_and_acceleration_limit():
     qdot = respond(np.zeros(1), np.ones(1), dt, 0.0, np.full(1, 50.0))
     assert qdot[0] == pytest.approx(50.0 * dt)                                   # acceleration capped
     assert respond(np.zeros(1), np.ones(1), dt, 0.0, np.full(1, np.inf))[0] == 1.0  # ideal drive
+
+
+def test_a_scenario_replays_a_recorded_profile():
+    """[motion] profile: the CSV replayed on top of the synthetic breathing; a missing file is a one-line error."""
+    from surgisim.scenario import load
+    from surgisim.world.phantom import motion_from_section
+
+    plain = motion_from_section(load("breathing_laparoscope").motion, 0, 30.0)
+    sc = load("breathing_laparoscope", ("motion.profile='phantoms/breathing_profile.csv'",))
+    m = motion_from_section(sc.motion, 0, 30.0)
+    prof = load_profile(PROFILE)
+    added = parts(m, prof.t[:-1]).translation - parts(plain, prof.t[:-1]).translation
+    assert np.max(np.abs(added - prof.translation[:-1])) < 1e-15
+    with pytest.raises(ScenarioError, match="motion.profile: file not found") as info:
+        load("breathing_laparoscope", ("motion.profile='no_such.csv'",))
+    assert "\n" not in str(info.value)

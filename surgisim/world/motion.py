@@ -59,7 +59,7 @@ arrhythmia, 3% beat-to-beat amplitude and a 2% slow rate drift. Spontaneous brea
 far more (docs/physiology.md gives values).
 """
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -287,7 +287,7 @@ def _cycles(c: Clock, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray
     return k, t - s[k], s[k + 1] - s[k]
 
 
-def _segments(starts: np.ndarray, beats: np.ndarray, h: "Heartbeat") -> tuple[np.ndarray, np.ndarray]:
+def _segments(starts: np.ndarray, beats: np.ndarray, h: Heartbeat) -> tuple[np.ndarray, np.ndarray]:
     """Each scheduled beat's waveform segments (module docstring): their start times (s into the
     beat) and lengths (s), (beats, 5): systole, rapid filling, diastasis, atrial kick, then rest
     (infinite). An early beat plays in (1 - prematurity) of its slot; a skipped one rests."""
@@ -311,7 +311,7 @@ def make_motion(config: MotionConfig) -> Motion:
         clock = _draw_clock(b.rhythm, rng)
         gains = _gains(rng, b.amplitude_variability)
         jitter = _variability(rng, b.rhythm.cycle_variability)
-        clock = Clock(**{**clock.__dict__, "starts": _schedule(clock, jitter, config.horizon_s)})
+        clock = replace(clock, starts=_schedule(clock, jitter, config.horizon_s))
         drawn.update(breathing=clock, gains=gains, direction=_unit(b.direction, "direction"),
                      axis=_unit(b.axis, "axis"))
     if (h := config.heartbeat) is not None:
@@ -336,7 +336,7 @@ def make_motion(config: MotionConfig) -> Motion:
 
         starts = _schedule(clock, jitter, config.horizon_s, sinus_arrhythmia)
         segment_start, segment_length = _segments(starts, beats, h)
-        drawn.update(heart=Clock(**{**clock.__dict__, "starts": starts}), heart_knots=knots, heart_gains=gains,
+        drawn.update(heart=replace(clock, starts=starts), heart_knots=knots, heart_gains=gains,
                      heart_amplitude=sign * np.asarray(h.peak_to_peak, dtype=float),
                      segment_start=segment_start, segment_length=segment_length)
     if config.profile is not None:
