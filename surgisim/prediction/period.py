@@ -27,8 +27,8 @@ window of twice the longest; until a peak shows, omega stays where it was (the b
 first), and it is the median of the last LOCK_ESTIMATES found (one outlier does not move it). Its segment is the band's
 (bands.Band.segment, in longest admissible periods, the same window W for every lag so that
 their correlations compare): a short one sees a rate step sooner. Lock: the tracker is locked while all but one of its last LOCK_ESTIMATES
-estimates found a period within LOCK_SPREAD (relative) of their median, and it has seen
-LOCK_PERIODS of that period (sooner, a signal that ramps in gave false locks on twice the
+estimates found a period within LOCK_SPREAD (relative) of their median, and its window is full
+(two of the longest periods: sooner, a signal that ramps in gave false locks on twice the
 period); unlocked at the start, when no peak shows, and while a change of rate settles. A caller that relies on the rate (control/
 compensation.py) hands back to feedback while unlocked. Units: the signal's own, seconds, rad/s.
 """
@@ -40,8 +40,7 @@ MIN_CORRELATION = 0.3     # the tracker's peak threshold (the heart's harmonics 
 OCTAVE_TOLERANCE = 0.6       # a shorter lag's peak at least this share of the highest is the period
 SAMPLES_PER_CUTOFF = 10   # a low-passed signal is kept at this many samples per cutoff period
 LOCK_ESTIMATES = 5        # of the last estimates, all but one must find a period ...
-LOCK_SPREAD = 0.04        # ... within this of their median for a lock, ...
-LOCK_PERIODS = 3          # ... with at least this many of that period seen
+LOCK_SPREAD = 0.04        # ... within this of their median for a lock
 
 
 def estimate_period(x: np.ndarray, dt: float, min_s: float, max_s: float,
@@ -112,7 +111,6 @@ class AutocorrelationTracker:
                 median = float(np.median(found))
                 self.omega = 2 * np.pi / median
                 agree = sum(abs(p / median - 1) <= LOCK_SPREAD for p in found)
-                self.locked = (agree >= LOCK_ESTIMATES - 1 and len(self._estimates) == LOCK_ESTIMATES
-                               and self._kept * self.dt >= LOCK_PERIODS * median)
+                self.locked = self._kept >= len(self._window) and agree >= LOCK_ESTIMATES - 1
             else:
                 self.locked = False
