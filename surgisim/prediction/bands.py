@@ -4,7 +4,7 @@ isolates it (seed 003, "Physiological motions compensation": slow breathing, fas
 Ranges (DESIGN.md, "Reference facts for results that carry"): breathing 0.15-0.5 Hz
 (ventilated 0.17-0.33, spontaneous wider), heart 0.8-2.0 Hz (human rest 1.0-1.7, anaesthetised
 pigs 1.3-2), the heart's widened by 15% for rate steps, the breathing's upward (its tracker
-locks once its window, two of the longest periods, is full: 14 s at 0.14 Hz). A fixed prefilter's phase lag does not bias a
+locks once its window, two of the longest periods, is full: 16.7 s at 0.12 Hz). A fixed prefilter's phase lag does not bias a
 period; its group delay does delay the response to a rate step, hence the heart's mild
 2nd-order high-pass (harmonic.py removes the breathing before it). The breathing's 4th-order
 low-pass at its fastest fundamental keeps the heart out of its tracker (-35 dB at 1 Hz).
@@ -32,7 +32,7 @@ class Band:
     segment: float = 1.0
 
 
-BREATHING = Band(0.27, 0.14, 0.6, prefilter="lowpass", prefilter_hz=0.6, prefilter_order=4)
+BREATHING = Band(0.27, 0.12, 0.6, prefilter="lowpass", prefilter_hz=0.6, prefilter_order=4)
 HEART = Band(1.25, 0.65, 2.5, prefilter="highpass", prefilter_hz=0.5, prefilter_order=2, segment=0.35)
 
 
