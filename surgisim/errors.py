@@ -1,5 +1,18 @@
 """The one error type a user sees: a one-line message naming the file, the key and what was expected."""
+import contextlib
 
 
 class ScenarioError(Exception):
     """A user's mistake in a scenario, an override or an option; its message is one line."""
+
+
+@contextlib.contextmanager
+def loading(source: str, key: str):
+    """Turn a file that exists but does not load (bad URDF, bad mesh) into a one-line error naming
+    the scenario and its key. Scene and FulcrumHolder raise ValueError; Pinocchio's URDF parser
+    raises ValueError or RuntimeError."""
+    try:
+        yield
+    except (ValueError, RuntimeError) as exc:
+        first_line = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
+        raise ScenarioError(f"{source}: {key}: {first_line}") from None

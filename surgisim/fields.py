@@ -60,6 +60,19 @@ def image(default):
     return _spec(default, "image")
 
 
+def plain_rules(default, default_factory=None) -> dict:
+    """The rules of a field declared without these helpers (a user's `gain: float = 1.0`): any
+    value of the default's type."""
+    value = default_factory() if callable(default_factory) else default
+    if isinstance(value, bool) or not isinstance(value, (int, float, str, tuple, list)):
+        raise ScenarioError(f"expected a number, a string or a list as the default, got {value!r}")
+    if isinstance(value, str):
+        return {"kind": "choice", "options": None}
+    if isinstance(value, (tuple, list)):
+        return {"kind": "vector", "n": None, "allow_empty": True}
+    return {"kind": "int" if isinstance(value, int) else "float"}
+
+
 def _number(x) -> bool:
     return isinstance(x, (int, float)) and not isinstance(x, bool)
 

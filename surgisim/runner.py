@@ -1,22 +1,25 @@
-"""The multi-rate simulation loop shared by every task, and the run's common metrics.
+"""The one simulation loop every rendered task runs in, and the run's common metrics.
 
-Every physics step n (time n dt):
-  1. on camera steps, the task prepares the lights and a frame is exposed (rendered from the
-     camera's pose in PyBullet) and queued with its acquisition latency;
-  2. frames whose latency has elapsed reach the task's vision, whose result is the controller's
+A Loop holds a world (a PyBullet scene with the phantom and the task's content), a camera, and
+four parts with one small interface each (docs/architecture.md): the plant (surgisim/plants/:
+what is actuated and what its encoders read), the perception (a delivered frame to the
+measurement), the controller (the measurement and the encoders to a command, or None: hold
+still) and the observers (recorders and metrics). The loop owns time. Every physics step n
+(time n dt):
+  1. the organ (and what lies on it) takes its pose for the time (world/phantom.py MovingOrgan;
+     still unless the scenario has a [motion] table);
+  2. commands whose compute delay has elapsed reach the plant;
+  3. on camera steps the task prepares the exposure (lights, truth) and a frame is exposed
+     (rendered from the camera's pose in PyBullet, the encoders latched) and queued with its
+     acquisition latency (camera/acquisition.py);
+  4. frames whose latency has elapsed reach the perception, whose result is the controller's
      measurement;
-  3. on control steps, the task's controller turns the measurement and the joint encoders into a
-     joint-rate command, which acts after the compute delay (seed 004, "typical dynamic visual
-     loop");
-  4. the drives respond to the active command (a first-order lag and an acceleration limit, ideal
-     by default), joints integrate within their velocity and position limits, PyBullet's robot is
-     posed, and the fulcrum error is measured on PyBullet's shaft link.
-Before all this the organ (and what lies on it) takes its pose for the time (world/phantom.py
-MovingOrgan; still unless the scenario has a [motion] table).
-Ground truth goes to the history for metrics, never to the controller. A task (surgisim/tasks/)
-subclasses Loop with its scene content, camera pose, vision, control and metrics.
+  5. on control steps the controller's command is queued for the compute delay (seed 004,
+     "typical dynamic visual loop"); a command that is due at once reaches the plant now;
+  6. the plant advances over the step (plants/: drives, limits, integration).
+Ground truth goes to the history and the metrics, never to the controller. A task (surgisim/tasks/)
+subclasses Loop with its world's content, its plant, perception, controller and metrics.
 """
-import contextlib
 import math
 import time
 from collections import deque
@@ -26,11 +29,10 @@ import numpy as np
 
 from surgisim.camera.acquisition import Acquisition, Frame
 from surgisim.camera.model import Intrinsics, column_major, gl_projection, gl_view
-from surgisim.errors import ScenarioError
+from surgisim.errors import ScenarioError, loading
 from surgisim.fields import resolve
-from surgisim.kinematics.joints import integrate, respond, saturate
-from surgisim.kinematics.rcm import SHAFT_LINK, FulcrumHolder, fulcrum_error
 from surgisim.linalg import homogeneous, rpy_matrix
+from surgisim.plants.fulcrum import FulcrumPlant
 from surgisim.scenario import Scenario
 from surgisim.sections import TASKS
 from surgisim.world.lights import Flasher, Placed, add_bright_patch, add_patch, add_specular_highlight
@@ -40,27 +42,12 @@ from surgisim.world.scene import Lighting, Scene
 
 @dataclass
 class History:
-    """Per processed frame (times are exposure times, s), and the joint state reached after each
+    """Per delivered frame (times are exposure times, s), and the plant's encoders after each
     control step."""
 
     frame_t: list = field(default_factory=list)
     wMc: list = field(default_factory=list)           # camera pose at the exposure (truth)
     q: list = field(default_factory=list)
-    qdot: list = field(default_factory=list)
-
-
-@contextlib.contextmanager
-def loading(source: str, key: str):
-    """Turn a file that exists but does not load (bad URDF, bad mesh) into a one-line error.
-
-    Scene and FulcrumHolder raise ValueError; Pinocchio's URDF parser raises ValueError or
-    RuntimeError.
-    """
-    try:
-        yield
-    except (ValueError, RuntimeError) as exc:
-        first_line = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
-        raise ScenarioError(f"{source}: {key}: {first_line}") from None
 
 
 def load_phantom(scene: Scene, sc: Scenario) -> tuple[np.ndarray, int, MovingOrgan]:
@@ -98,18 +85,39 @@ def run_steps(step, n_steps: int, progress=None) -> float:
     return time.perf_counter() - start
 
 
-class CameraWorld:
-    """A PyBullet scene with one camera, stepped every dt seconds: what Loop and the tasks with
-    their own loops (berry, endoscope) share. From the [camera] table: the intrinsics, the GL
-    projection and the lighting; the light sits at the camera (the scope's tip)."""
+class Loop:
+    """A PyBullet scene with one camera, stepped every dt seconds, and the task's plant.
 
-    def __init__(self, camera, dt: float):
+    From the [camera] table: the intrinsics, the GL projection, the lighting (the light sits at
+    the camera, the scope's tip), the frame rate, latency and noise; from [controller]: the control
+    rate and compute delay (the camera's rate and none where the table has no timing keys).
+    exposure_s: how long each exposure lasts (0: an instant), for lights that blink. A task sets
+    self.plant, and self.organ (with self.organ_body) when its world has a phantom.
+    """
+
+    def __init__(self, scenario: Scenario, dt: float, recorder=None, exposure_s: float = 0.0):
+        sc = self.scenario = scenario
+        c = sc.camera
         self.dt = dt
-        self.scene = Scene()
-        self.intrinsics = Intrinsics(camera.fx, camera.fy, camera.cx, camera.cy, camera.width, camera.height)
-        self.projection = column_major(gl_projection(self.intrinsics, camera.near_m, camera.far_m))
-        self.lighting = Lighting()
         self.n = 0
+        self.scene = Scene()
+        self.intrinsics = Intrinsics(c.fx, c.fy, c.cx, c.cy, c.width, c.height)
+        self.projection = column_major(gl_projection(self.intrinsics, c.near_m, c.far_m))
+        self.lighting = Lighting()
+        self.acquisition = Acquisition(steps(c.latency_s, dt), c.noise_std, np.random.default_rng(sc.run.seed))
+        self.camera_every = steps(1.0 / c.rate_hz, dt)
+        self.exposure_s = exposure_s
+        ctl = sc.sections.get("controller")
+        self.control_every = steps(1.0 / getattr(ctl, "rate_hz", c.rate_hz), dt)
+        self.compute_delay = steps(getattr(ctl, "compute_delay_s", 0.0), dt)
+        self.recorder = recorder
+        self.plant = None
+        self.organ: MovingOrgan | None = None
+        self.flashers: list = []
+        self.last_command = None           # what the controller returned at the last control step
+        self._commands: deque = deque()
+        self.history = History()
+        self.rejected_commands = 0
 
     @property
     def t(self) -> float:
@@ -124,66 +132,24 @@ class CameraWorld:
         return self.scene.render(column_major(gl_view(wMc)), self.projection, c.width, c.height,
                                  -wMc[:3, 2], self.lighting)
 
+    # --- a world with a phantom ---------------------------------------------------------------
+    def load_phantom(self) -> None:
+        """The scenario's [phantom] (self.wMo, self.organ_body, self.organ)."""
+        self.wMo, self.organ_body, self.organ = load_phantom(self.scene, self.scenario)
 
-class Loop(CameraWorld):
-    """A world (phantom, distractors, one fulcrum holder), a camera, stepped at the physics rate.
+    def load_holder_world(self, key: str, tool_frame: str, frame_key: str) -> None:
+        """The phantom, its distractors and the fulcrum holder of the table `key` as the plant
+        (plants/fulcrum.py)."""
+        self.load_phantom()
+        self.add_distractors()
+        self.plant = FulcrumPlant(self.scene, self.scenario.source, getattr(self.scenario, key), key, tool_frame,
+                                  frame_key)
 
-    holder_key names the scenario table of the actuated holder ("robot", "instrument");
-    tool_frame the URDF link its kinematics are about (the camera, the instrument tip), chosen by
-    the scenario key frame_key. exposure_s: how long each exposure lasts (0: an instant), for
-    lights that blink.
-    """
-
-    def __init__(self, scenario: Scenario, holder_key: str, tool_frame: str, frame_key: str, recorder=None,
-                 exposure_s: float = 0.0):
-        sc = self.scenario = scenario
-        super().__init__(sc.camera, sc.run.physics_dt_s)
-        self.wMo, self.organ_body, self.organ = load_phantom(self.scene, sc)
-        self._add_distractors()
-
-        cfg = getattr(sc, holder_key)
-        self.wMt = homogeneous(rpy_matrix(np.radians(cfg.trocar_rpy_deg)), cfg.trocar_xyz)
-        urdf = resolve(cfg.urdf)
-        with loading(sc.source, f"{holder_key}.urdf"):
-            self.robot, self.links = self.scene.load_robot(urdf, self.wMt)
-        if tool_frame not in self.links:
-            raise ScenarioError(f"{sc.source}: {frame_key}: no link {tool_frame!r} in {urdf.name} "
-                                f"(links: {', '.join(self.links)})")
-        with loading(sc.source, f"{holder_key}.urdf"):
-            self.holder = FulcrumHolder(urdf, tool_frame, self.wMt)
-        self.shaft_link = self.links[SHAFT_LINK]
-        self.time_constant = cfg.time_constant_s
-        self.accel_limit = np.array(cfg.accel_limit) if cfg.accel_limit else np.full(4, np.inf)
-        self.velocity_limit = np.array(cfg.velocity_limit) if cfg.velocity_limit else self.holder.velocity_limit
-        q0 = np.array(cfg.q0)
-        if np.any(q0 < self.holder.lower) or np.any(q0 > self.holder.upper):
-            raise ScenarioError(f"{sc.source}: {holder_key}.q0: expected values within the joint limits "
-                                f"{np.round(self.holder.lower, 4).tolist()} .. {np.round(self.holder.upper, 4).tolist()}, "
-                                f"got {list(cfg.q0)}")
-
-        c = sc.camera
-        self.acquisition = Acquisition(steps(c.latency_s, self.dt), c.noise_std, np.random.default_rng(sc.run.seed))
-        self.camera_every = steps(1.0 / c.rate_hz, self.dt)
-        self.exposure_s = exposure_s
-        self.control_every = steps(1.0 / sc.controller.rate_hz, self.dt)
-        self.compute_delay = steps(sc.controller.compute_delay_s, self.dt)
-
-        self.recorder = recorder
-        self.q = q0
-        self.qdot_cmd = np.zeros(4)
-        self.qdot = np.zeros(4)
-        self.last_command = np.zeros(4)   # joint rates queued at the last control step
-        self._commands: deque = deque()
-        self.history = History()
-        self.rejected_commands = 0
-        self.scene.set_joints(self.robot, self.q)
-        self.fulcrum_now = self.fulcrum_max = self.fulcrum_error()
-
-    def _add_distractors(self) -> None:
+    def add_distractors(self) -> None:
         """Highlights, bright patches and flashers on the tissue; their world points (truth) go to
         self.distractor_points."""
         sc = self.scenario
-        self.distractor_points, self.flashers = [], []
+        self.distractor_points = []
         for x, y, heading_deg in sc.phantom.highlights:
             placed = add_specular_highlight(self.scene, x, y, math.radians(heading_deg), sc.phantom.highlight_size_m)
             self.organ.attach(*self._placed(placed, "phantom.highlights", x, y))
@@ -216,34 +182,25 @@ class Loop(CameraWorld):
 
     # --- what a task provides -----------------------------------------------------------------
     def camera_pose(self) -> np.ndarray:
-        """wMc of the camera that takes the frames (truth)."""
-        raise NotImplementedError
+        """wMc of the camera that takes the frames (truth): the plant's camera by default."""
+        return self.plant.camera_pose()
 
     def prepare_exposure(self, wMc: np.ndarray) -> dict:
         """Set the lights for the exposure starting now; returns the ground truth to keep."""
-        raise NotImplementedError
+        return {}
 
     def process(self, frame: Frame) -> None:
         """Vision on a delivered frame: update the measurement the controller reads."""
         raise NotImplementedError
 
-    def command(self) -> np.ndarray:
-        """Joint rates from the latest measurement and the encoders (self.q)."""
+    def command(self) -> np.ndarray | None:
+        """The plant's command from the latest measurement and the encoders; None: hold still."""
         raise NotImplementedError
 
     def task_metrics(self) -> dict:
         raise NotImplementedError
 
     # --- shared ---------------------------------------------------------------------------------
-    def fulcrum_error(self) -> float:
-        p, R = self.scene.link_frame(self.robot, self.shaft_link)
-        return fulcrum_error(self.wMt[:3, 3], p, R[:, 2])
-
-    def link_pose(self, link: str) -> np.ndarray:
-        """World pose of a robot link, as PyBullet has it (truth)."""
-        p, R = self.scene.link_frame(self.robot, self.links[link])
-        return homogeneous(R, p)
-
     def project_truth(self, wMc: np.ndarray, wP: np.ndarray | None) -> np.ndarray:
         """Pixel of a world point seen by the true camera; nan when absent, behind or out of view."""
         if wP is not None:
@@ -260,7 +217,7 @@ class Loop(CameraWorld):
             flasher.expose(self.t, self.t + self.exposure_s)
         truth = self.prepare_exposure(wMc)
         truth["wMc"] = wMc
-        self.acquisition.expose(self.n, self.render(wMc), self.q.copy(), truth)
+        self.acquisition.expose(self.n, self.render(wMc), self.plant.encoders(), truth)
 
     def _deliver(self, frame: Frame) -> None:
         self.history.frame_t.append(frame.step * self.dt)
@@ -268,35 +225,34 @@ class Loop(CameraWorld):
         self.process(frame)
 
     def _control(self) -> None:
-        qdot = self.command()
-        if not np.all(np.isfinite(qdot)):  # never let a NaN reach a joint
-            qdot = np.zeros_like(qdot)
+        command = self.command()
+        if command is not None and not np.all(np.isfinite(command)):  # never let a NaN reach the plant
+            command = None
             self.rejected_commands += 1
-        self.last_command = qdot
-        self._commands.append((self.n + self.compute_delay, qdot))
+        self.last_command = command
+        self._commands.append((self.n + self.compute_delay, command))
+
+    def _actuate(self) -> None:
+        while self._commands and self._commands[0][0] <= self.n:
+            self.plant.command(self._commands.popleft()[1])
 
     def step(self) -> None:
-        """Advance one physics step: expose, deliver, control, actuate (see the module docstring)."""
-        if self.organ.motion is not None:
+        """Advance one physics step (see the module docstring)."""
+        if self.organ is not None and self.organ.motion is not None:
             self.organ.update(self.organ_body, self.t)
+        self._actuate()
         if self.n % self.camera_every == 0:
             self._expose()
         for frame in self.acquisition.delivered(self.n):
             self._deliver(frame)
-        if self.n % self.control_every == 0:
-            self._control()
-        while self._commands and self._commands[0][0] <= self.n:
-            self.qdot_cmd = saturate(self._commands.popleft()[1], self.velocity_limit)
-        qdot = respond(self.qdot, self.qdot_cmd, self.dt, self.time_constant, self.accel_limit)
-        self.q, self.qdot = integrate(self.q, qdot, self.dt, self.holder.lower, self.holder.upper)
-        self.scene.set_joints(self.robot, self.q)
-        self.fulcrum_now = self.fulcrum_error()
-        self.fulcrum_max = max(self.fulcrum_max, self.fulcrum_now)
         control_step = self.n % self.control_every == 0
+        if control_step:
+            self._control()
+            self._actuate()
+        self.plant.advance(self.dt)
         self.n += 1
         if control_step:  # the state reached at the end of this step, stamped with its time
-            self.history.q.append(self.q.copy())
-            self.history.qdot.append(self.qdot.copy())
+            self.history.q.append(self.plant.encoders())
             if self.recorder is not None:
                 self.recorder.state(self)
 
@@ -308,8 +264,9 @@ class Loop(CameraWorld):
     def metrics(self, wall_time_s: float) -> dict:
         """The task's metrics (sections.TASKS[task].metrics), None where undefined."""
         sim_time = self.t
-        out = {"fulcrum_error_max_m": self.fulcrum_max, "rejected_commands": self.rejected_commands,
-               "frames": len(self.history.frame_t), "sim_time_s": sim_time, "wall_time_s": wall_time_s,
+        out = {"fulcrum_error_max_m": getattr(self.plant, "fulcrum_max", None),
+               "rejected_commands": self.rejected_commands, "frames": len(self.history.frame_t),
+               "sim_time_s": sim_time, "wall_time_s": wall_time_s,
                "realtime_factor": sim_time / wall_time_s if wall_time_s > 0 else None}
         out.update(self.task_metrics())
         return finite_or_none({k: out.get(k) for k in TASKS[self.scenario.task].metrics})

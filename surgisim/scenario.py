@@ -19,7 +19,8 @@ import pinocchio as pin
 
 from surgisim import ROOT
 from surgisim.errors import ScenarioError
-from surgisim.fields import check_value, resolve
+from surgisim.fields import check_value, plain_rules, resolve
+from surgisim.parts import law_class
 from surgisim.sections import TASKS
 from surgisim.specification import build_sequence
 
@@ -94,7 +95,35 @@ def _suggest(key: str, valid) -> str:
     return f" (did you mean {hint[0]!r}?)" if hint else f" (valid: {', '.join(valid)})"
 
 
+def _with_law(section_cls, where: str, section: str, table: dict):
+    """A table with a `law` key (parts.py) reads the law's own keys too: its class is the table's
+    fields plus those of the law's Params."""
+    fields = {f.name: f for f in dataclasses.fields(section_cls)}
+    if "law" not in fields:
+        return section_cls
+    spec = check_value(where, f"{section}.law", table.get("law", fields["law"].default), fields["law"].metadata)
+    law = law_class(spec, f"{section}.law", where, (Path(where).parent, Path.cwd()))
+    params = getattr(law, "Params", None)
+    if params is None:
+        return section_cls
+    own = [f for f in dataclasses.fields(params) if f.name not in fields]
+    missing = [f.name for f in own if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING]
+    if missing:
+        raise ScenarioError(f"{where}: {section}.law: expected a default for every key of {spec}.Params, "
+                            f"got none for {', '.join(missing)}")
+    clash = [f.name for f in dataclasses.fields(params) if f.name in fields]
+    if clash:
+        raise ScenarioError(f"{where}: {section}.law: expected {spec}.Params without the task's own keys, "
+                            f"got {', '.join(clash)}")
+    return dataclasses.make_dataclass(
+        f"{section_cls.__name__}With{law.__name__}",
+        [(f.name, f.type, dataclasses.field(default=f.default, default_factory=f.default_factory,
+                                             metadata=f.metadata or plain_rules(f.default, f.default_factory)))
+         for f in own], bases=(section_cls,), frozen=True)
+
+
 def _build(section_cls, where: str, section: str, table: dict):
+    section_cls = _with_law(section_cls, where, section, table)
     fields = {f.name: f for f in dataclasses.fields(section_cls)}
     values = {}
     for key, value in table.items():

@@ -141,10 +141,10 @@ class Timing:
 
 @dataclass(frozen=True)
 class Controller(Timing):
-    dof: int = integer(2, options=(2, 4))
-    gain: float = num(2.5, lo=0.0)
-    interaction: str = choice("current", "current", "desired", "mean")
-    depth_m: float = num(0.05, lo=0.0, lo_open=True)
+    """The law (parts.py: "package.module:Class", the bundled point IBVS by default; its own keys
+    join this table), the spot's goal and the calibration the law is given."""
+
+    law: str = choice("surgisim.control.ibvs:PointIBVS")
     desired_px: tuple = vector([], n=2)  # empty: the image centre (cx, cy) of the calibration
     intrinsics: tuple = vector([], n=4)  # calibration [fx, fy, cx, cy]; empty: the true camera's
 

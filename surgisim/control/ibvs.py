@@ -2,61 +2,55 @@
 
 Seed 003 "Control of the position of the spot": s_dot = k (s* - s) = J_w w*, with the 2-DOF
 input w* = (w_x, w_y); the 4-DOF variant commands the whole feasible twist (w_x, w_y, w_z, v_z)
-with the minimum-norm solution (v_z weighted by the depth estimate). The image Jacobian is J = L H, with L the pixel point
-interaction matrix (features/point.py) at the current, desired or mean feature and a depth
-*estimate* (a parameter, possibly wrong), and H the feasible-twist basis computed from the joint
-encoders (kinematics/rcm.py). The law sees only the measured pixel, the encoders and calibration.
+with the minimum-norm solution (v_z weighted by the depth estimate). The image Jacobian is J = L H,
+with L the pixel point's interaction matrix (features/point.py PixelPoint) at the current, desired
+or mean feature (control/law.py task_function) and a depth *estimate* (a key, possibly wrong), and
+H = J_c J_op^-1 the feasible-twist basis computed from the joint encoders (kinematics/rcm.py). The
+law (control/law.py servo_velocity, damped inverse) sees only the measured pixel, the encoders and
+the calibration.
 """
 from dataclasses import dataclass
 
 import numpy as np
 
-from surgisim.camera.model import Intrinsics
-from surgisim.features.point import interaction_pixel
-from surgisim.kinematics.rcm import FulcrumHolder
-from surgisim.linalg import damped_pinv
-
-
-@dataclass(frozen=True)
-class PointServoParams:
-    gain: float               # lambda, 1/s
-    dof: int                  # 2: (w_x, w_y); 4: (w_x, w_y, w_z, v_z)
-    interaction: str          # "current", "desired" or "mean"
-    depth_m: float            # estimated depth Z of the point in the camera frame
-    desired_px: np.ndarray    # s*, pixels
+from surgisim.control.law import servo_velocity, task_function
+from surgisim.features.point import PixelPoint
+from surgisim.fields import choice, integer, num
+from surgisim.parts import ControlContext, Measurement
 
 
 class PointIBVS:
-    """q_dot = J_op^-1 W with W = -lambda J^+ (s - s*), J = L(s, Z_hat) H(q)."""
+    """q_dot = J_op^-1 W with W = -lambda J^+ (s - s*), J = L(s, Z_hat) H(q), on the feature
+    `feature` of the measurement; None (hold still) when it is lost."""
 
-    def __init__(self, params: PointServoParams, holder: FulcrumHolder, calibration: Intrinsics):
+    @dataclass(frozen=True)
+    class Params:
+        dof: int = integer(2, options=(2, 4))        # 2: (w_x, w_y); 4: (w_x, w_y, w_z, v_z)
+        gain: float = num(2.5, lo=0.0)               # lambda, 1/s
+        interaction: str = choice("current", "current", "desired", "mean")
+        depth_m: float = num(0.05, lo=0.0, lo_open=True)   # estimated depth Z of the point
+
+    def __init__(self, params: Params, context: ControlContext, feature: str = "spot"):
         self.params = params
-        self.holder = holder
-        self.calibration = calibration
+        self.holder = context.model
+        self.calibration = context.calibration
+        self.feature = feature
+        self.desired = PixelPoint(np.asarray(context.desired[feature]), params.depth_m, context.calibration)
 
-    def interaction(self, s: np.ndarray) -> np.ndarray:
-        """2x6 pixel interaction matrix (camera twist [v; w] in the camera frame) at the chosen
-        feature, with the depth estimate and the calibration intrinsics."""
-        p, K = self.params, self.calibration
-        if p.interaction == "current":
-            return interaction_pixel(s, p.depth_m, K)
-        if p.interaction == "desired":
-            return interaction_pixel(p.desired_px, p.depth_m, K)
-        return 0.5 * (interaction_pixel(s, p.depth_m, K) + interaction_pixel(p.desired_px, p.depth_m, K))
-
-    def command(self, s: np.ndarray | None, q: np.ndarray) -> np.ndarray:
-        """Joint rates from the measured feature s (pixels) and encoders q; zeros when s is lost."""
+    def command(self, t: float, measurement: Measurement | None, encoders: np.ndarray) -> np.ndarray | None:
+        s = measurement.get(self.feature) if measurement is not None else None
         if s is None:
-            return np.zeros(len(q))
-        e = s - self.params.desired_px
-        Jc, Jop = self.holder.jacobians(q)
-        J = self.interaction(s) @ Jc @ np.linalg.inv(Jop)  # L H: pixels per feasible twist
+            return None
+        p = self.params
+        e, L = task_function([PixelPoint(s, p.depth_m, self.calibration)], [self.desired], p.interaction)
+        Jc, Jop = self.holder.jacobians(encoders)
+        J = L @ Jc @ np.linalg.inv(Jop)  # L H: pixels per feasible twist
         W = np.zeros(4)
-        if self.params.dof == 2:
-            W[:2] = -self.params.gain * damped_pinv(J[:, :2]) @ e
+        if p.dof == 2:
+            W[:2] = servo_velocity(e, J[:, :2], p.gain, inverse="damped")
         else:
             # Minimum norm in (w, v_z / Z_hat): the insertion rate counted in rad/s at the target's
             # depth, so the solution does not favour the (numerically cheap) translation.
-            S = np.diag([1.0, 1.0, 1.0, self.params.depth_m])
-            W = -self.params.gain * S @ damped_pinv(J @ S) @ e
-        return damped_pinv(Jop) @ W
+            S = np.diag([1.0, 1.0, 1.0, p.depth_m])
+            W = S @ servo_velocity(e, J, p.gain, S, inverse="damped")
+        return self.holder.joint_rates(encoders, W)

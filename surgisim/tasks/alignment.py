@@ -32,7 +32,8 @@ LANDMARK_RGBA = {"landmark_a": (0.1, 0.2, 0.9, 1.0), "landmark_b": (0.1, 0.8, 0.
 
 class Alignment(Loop):
     def __init__(self, scenario, recorder=None):
-        super().__init__(scenario, "instrument", "tip", "instrument.urdf", recorder)
+        super().__init__(scenario, scenario.run.physics_dt_s, recorder)
+        self.load_holder_world("instrument", "tip", "instrument.urdf")
         sc = scenario
         self.wMc = look_at(np.array(sc.camera.eye_m), np.array(sc.camera.target_m))
         self.landmarks = {}
@@ -48,7 +49,7 @@ class Alignment(Loop):
                                             ("landmark_b", v.landmark_b_hue))}
         ctl = sc.controller
         params = params_from_section(ctl, INPUTS, "marker")
-        self.controller = UncalibratedServo(params, sc.sequence, len(self.q), starting_jacobian(ctl))
+        self.controller = UncalibratedServo(params, sc.sequence, len(self.plant.q), starting_jacobian(ctl))
         self.measured: list[dict] = []   # per processed frame: {name: px or None}
         self.truth: list[dict] = []      # per processed frame: {name: true px} (truth)
         self.stage_at: list[int] = []    # per processed frame: the sequence's stage index after it
@@ -62,7 +63,7 @@ class Alignment(Loop):
         return self.wMc
 
     def prepare_exposure(self, wMc: np.ndarray) -> dict:
-        tip = self.link_pose("tip")
+        tip = self.plant.link_pose("tip")
         wMb = billboard(tip[:3, 3], wMc[:3, 3], tip[:3, 2], SHAFT_RADIUS + self.scenario.marks.marker_radius_m)
         self.marker.show(wMb, 1.0)
         points = {"marker": wMb[:3, 3], **self.landmarks}
@@ -98,7 +99,7 @@ class Alignment(Loop):
         return self._landmark_seen.get(name)
 
     def command(self) -> np.ndarray:
-        return self.controller.command(self.q.copy())
+        return self.controller.command(self.plant.q.copy())
 
     def true_error(self, alignments, k: int) -> float | None:
         """|E| of alignments on the true features of processed frame k (px); None if one is out of view."""

@@ -21,30 +21,30 @@ navigation velocity (camera frame); its projector is Ker(M_R) = span{(1, 0, 0, 0
 orbit of radius z*. Navigation is off until navigation.start_s (the positioning phase), then on;
 its clock runs only while the object is seen. A lost object gives a zero twist.
 
-Loop (period T = 1 / camera.rate_hz, camera rate = control rate): expose the frame at the
-current pose (queued with camera.latency_s, whole frames), deliver due frames to vision, compute
-the twist from the latest measurement, integrate wMc <- wMc exp(v_c T).
+Loop (runner.Loop, one physics step per frame T = 1 / camera.rate_hz, camera rate = control
+rate, no compute delay): expose the frame at the current pose (queued with camera.latency_s,
+whole frames), deliver due frames to vision, compute the twist from the latest measurement, move
+the camera wMc <- wMc exp(v_c T) (plants/free_camera.py).
 
 Ground truth, for metrics only: the object's exact image box and projected length, from its
 image conic (the dual quadric projected by the true camera); the rendered mesh is inscribed in
 that ellipsoid, its silhouette within 1 - cos(pi / 64) = 0.12 % of it.
 """
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import cv2
 import numpy as np
-import pinocchio as pin
 
-from surgisim.camera.acquisition import Acquisition, Frame
+from surgisim.camera.acquisition import Frame
 from surgisim.camera.model import Intrinsics
 from surgisim.control.hybrid_task import null_space_velocity, velocity_tracking_cost
-from surgisim.errors import ScenarioError
+from surgisim.errors import ScenarioError, loading
 from surgisim.features.bounding_box import BoundingBox, bounding_box_from_mask
 from surgisim.fields import resolve
 from surgisim.linalg import homogeneous, rpy_matrix
-from surgisim.runner import CameraWorld, finite_or_none, loading, run_steps, steps
-from surgisim.sections import TASKS
+from surgisim.plants.free_camera import FreeCamera
+from surgisim.runner import Loop
 from surgisim.tasks.krupa import look_at
 from surgisim.world.scene import Scene, pb
 
@@ -188,23 +188,14 @@ def length_scale_px(intr: Intrinsics, beta: float) -> float:
     return math.hypot(intr.fx * math.cos(beta), intr.fy * math.sin(beta))
 
 
-@dataclass
-class FrameHistory:
-    """Per delivered frame (times are exposure times, s): truth and what vision measured."""
-
-    t: list = field(default_factory=list)
-    wMc: list = field(default_factory=list)       # true camera pose at the exposure
-    true_s: list = field(default_factory=list)    # exact (x_c, y_c, L_L) of the object (truth)
-    measured_s: list = field(default_factory=list)  # s from vision, nan when lost
-
-
-class Berry(CameraWorld):
-    """The free camera, the world, vision and the hybrid law, stepped once per frame."""
+class Berry(Loop):
+    """The free camera (plants/free_camera.py), the world, vision and the hybrid law, stepped once
+    per frame."""
 
     def __init__(self, scenario, recorder=None):
         sc = self.scenario = scenario
         cam, ctl, nav = sc.camera, sc.controller, sc.navigation
-        super().__init__(cam, 1.0 / cam.rate_hz)   # one step per frame
+        super().__init__(sc, 1.0 / cam.rate_hz, recorder)   # one step per frame
         ph = sc.phantom
         self.wMo = homogeneous(rpy_matrix([0.0, 0.0, math.radians(ph.yaw_deg)]), ph.position_m)
         with loading(sc.source, "phantom.organ_mesh"):
@@ -215,9 +206,6 @@ class Berry(CameraWorld):
         self.object = place_object(self.scene, sc.object, sc.source)
         add_object(self.scene, self.object, sc.object.rgb)
 
-        self.acquisition = Acquisition(round(cam.latency_s * cam.rate_hz), cam.noise_std,
-                                       np.random.default_rng(sc.run.seed))
-
         self.velocity = np.array(nav.velocity_mps)
         self.beta = projection_angle(self.velocity, nav.axis)
         self.L_star = ctl.desired_size_px / length_scale_px(self.intrinsics, self.beta)
@@ -225,15 +213,13 @@ class Berry(CameraWorld):
         self.M = equilibrium_interaction(self.L_star, ctl.z_estimate_m)
         self.H = twist_basis(ctl.z_estimate_m)
 
-        self.wMc = look_at(np.array(sc.start.eye_m), np.array(sc.start.target_m))
-        self.odometry = np.zeros(2)      # commanded translation integrated along the camera's x, y (m)
+        self.plant = FreeCamera(look_at(np.array(sc.start.eye_m), np.array(sc.start.target_m)))
         self.odometry_at_start: np.ndarray | None = None
         self.navigation_time = 0.0       # s of travel with the object in view
         self.detection: Detection | None = None
-        self.twist = np.zeros(6)
-        self.history = FrameHistory()
+        self.true_s: list = []           # per delivered frame: exact (x_c, y_c, L_L) of the object (truth)
+        self.measured_s: list = []       # per delivered frame: s from vision, nan when lost
         self.features_lost_frames = 0
-        self.recorder = recorder
         if recorder is not None:
             recorder.start(self)
 
@@ -241,16 +227,16 @@ class Berry(CameraWorld):
     def travelling(self) -> bool:
         return self.t >= self.scenario.navigation.start_s - 1e-9
 
+    def prepare_exposure(self, wMc: np.ndarray) -> dict:
+        return {"s": self.object.image(np.linalg.inv(wMc), self.beta)}
+
     def process(self, frame: Frame) -> None:
         """Vision on a delivered frame; the truth at its exposure goes to the history."""
         self.detection = detect_object(frame.image, self.scenario.vision, self.intrinsics, self.beta)
         found = self.detection.box is not None
         self.features_lost_frames += not found
-        r = self.history
-        r.t.append(frame.step * self.dt)
-        r.wMc.append(frame.truth["wMc"])
-        r.true_s.append(frame.truth["s"])
-        r.measured_s.append(self.detection.box.value if found else np.full(3, np.nan))
+        self.true_s.append(frame.truth["s"])
+        self.measured_s.append(self.detection.box.value if found else np.full(3, np.nan))
         if self.recorder is not None:
             self.recorder.frame(self, frame, self.detection)
 
@@ -260,44 +246,26 @@ class Berry(CameraWorld):
             return np.zeros(6)
         g, g_dot = np.zeros(5), np.zeros(5)
         if self.travelling:
+            odometry = self.plant.encoders()
             if self.odometry_at_start is None:
-                self.odometry_at_start = self.odometry.copy()
-            g[:2], g_dot[:2] = velocity_tracking_cost(self.odometry, self.odometry_at_start, self.velocity,
+                self.odometry_at_start = odometry
+            g[:2], g_dot[:2] = velocity_tracking_cost(odometry, self.odometry_at_start, self.velocity,
                                                       self.navigation_time)
             self.navigation_time += self.dt
         ctl = self.scenario.controller
         u = null_space_velocity(self.detection.box.value - self.s_star, self.M, g, g_dot, ctl.gain, ctl.gamma, self.H)
         return self.H @ u
 
-    def step(self) -> None:
-        """One frame: expose, deliver, command, move (see the module docstring)."""
-        truth = {"wMc": self.wMc, "s": self.object.image(np.linalg.inv(self.wMc), self.beta)}
-        self.acquisition.expose(self.n, self.render(self.wMc), self.odometry.copy(), truth)
-        for frame in self.acquisition.delivered(self.n):
-            self.process(frame)
-        self.twist = self.command()
-        if self.recorder is not None:
-            self.recorder.state(self)
-        self.wMc = self.wMc @ pin.exp6(pin.Motion(self.twist * self.dt)).homogeneous
-        self.odometry = self.odometry + self.twist[:2] * self.dt
-        self.n += 1
-
-    def run(self, duration: float | None = None, progress=None) -> dict:
-        """Step for duration seconds (the scenario's by default); returns the metrics."""
-        n_steps = steps(duration if duration is not None else self.scenario.run.duration_s, self.dt)
-        return self.metrics(run_steps(self.step, n_steps, progress))
-
-    def metrics(self, wall_time_s: float) -> dict:
-        """sections.TASKS["berry"].metrics from the frames' truth (None where undefined)."""
+    def task_metrics(self) -> dict:
+        """From the frames' truth (None where undefined)."""
         r, K = self.history, self.intrinsics
-        out = {"features_lost_frames": self.features_lost_frames, "frames": len(r.t), "sim_time_s": self.t,
-               "wall_time_s": wall_time_s, "realtime_factor": self.t / wall_time_s if wall_time_s > 0 else None}
-        if r.t:
-            s = np.array(r.true_s)
+        out = {"features_lost_frames": self.features_lost_frames}
+        if r.frame_t:
+            s = np.array(self.true_s)
             centre_px = np.hypot(K.fx * s[:, 0], K.fy * s[:, 1])
             size_ratio = np.abs(s[:, 2] / self.L_star - 1.0)
             out["centre_error_final_px"] = float(centre_px[-1])
-            travel = np.array(r.t) >= self.scenario.navigation.start_s - 1e-9
+            travel = np.array(r.frame_t) >= self.scenario.navigation.start_s - 1e-9
             if travel.any():
                 arm = np.array([M[:3, 3] for M, on in zip(r.wMc, travel) if on]) - self.object.centre
                 distance = np.linalg.norm(arm, axis=1)
@@ -306,4 +274,4 @@ class Berry(CameraWorld):
                            size_error_max_ratio=float(size_ratio[travel].max()),
                            travel_angle_deg=math.degrees(math.acos(min(1.0, cos_angle))),
                            distance_variation_ratio=float(np.ptp(distance) / distance.mean()))
-        return finite_or_none({k: out.get(k) for k in TASKS[self.scenario.task].metrics})
+        return out

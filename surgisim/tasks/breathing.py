@@ -37,16 +37,17 @@ SETTLE_PERIODS = 3
 
 class Breathing(Loop):
     def __init__(self, scenario, recorder=None):
-        super().__init__(scenario, "robot", scenario.robot.camera_frame, "robot.camera_frame", recorder)
+        super().__init__(scenario, scenario.run.physics_dt_s, recorder)
+        self.load_holder_world("robot", scenario.robot.camera_frame, "robot.camera_frame")
         sc = scenario
         self.rP = self.add_target_mark()       # the mark in the organ's rest frame
         self.detector = colour_marker(sc.vision.hue, sc.vision)
         ctl, c = sc.controller, sc.camera
         calibration = Intrinsics(*ctl.intrinsics, c.width, c.height) if ctl.intrinsics else self.intrinsics
         self.desired_px = np.array(ctl.desired_px or (calibration.cx, calibration.cy))
-        self.q_ref = self.q.copy()
-        self.wMc_ref = self.holder.tool_pose(self.q_ref)
-        Jc, _ = self.holder.jacobians(self.q_ref)
+        self.q_ref = self.plant.q.copy()
+        self.wMc_ref = self.plant.holder.tool_pose(self.q_ref)
+        Jc, _ = self.plant.holder.jacobians(self.q_ref)
         J = (interaction_pixel(self.desired_px, ctl.depth_m, calibration) @ Jc)[:, INPUTS]
         px_per_m = calibration.fx / ctl.depth_m
         dt = 1.0 / c.rate_hz
@@ -61,9 +62,6 @@ class Breathing(Loop):
         self.rates: list = []           # per control step while locked: (t, the tracked breathing rate Hz)
         if recorder is not None:
             recorder.start(self)
-
-    def camera_pose(self) -> np.ndarray:
-        return self.link_pose(self.scenario.robot.camera_frame)
 
     def mark_point(self, t: float) -> np.ndarray:
         """The mark's world point at time t (truth)."""
@@ -84,8 +82,8 @@ class Breathing(Loop):
 
     def command(self) -> np.ndarray:
         ctl = self.controller
-        out = np.zeros(len(self.q))
-        out[INPUTS] = ctl.command(self.t, self.q[INPUTS])
+        out = np.zeros(len(self.plant.q))
+        out[INPUTS] = ctl.command(self.t, self.plant.q[INPUTS])
         if ctl.last_prediction is not None and ctl.last_prediction[0] == self.t + self.lead_s:
             self.predictions.append(ctl.last_prediction)
         predictor = ctl.predictors[0]

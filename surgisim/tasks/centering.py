@@ -4,12 +4,14 @@ The camera rides on the holder; a laser fixed in space marks the organ; the spot
 (vision/spots.py) gives the measured pixel; point IBVS (control/ibvs.py) drives the holder.
 Metrics come from the true spot projected by the true camera (ground truth).
 """
+from pathlib import Path
+
 import numpy as np
 
 from surgisim import metrics as m
 from surgisim.camera.acquisition import Frame
 from surgisim.camera.model import Intrinsics
-from surgisim.control.ibvs import PointIBVS, PointServoParams
+from surgisim.parts import ControlContext, Measurement, law_class, law_params
 from surgisim.runner import Loop
 from surgisim.vision.spots import SpotDetectorParams, detect_spot
 from surgisim.world.lights import LaserPointer
@@ -17,29 +19,29 @@ from surgisim.world.lights import LaserPointer
 
 class Centering(Loop):
     def __init__(self, scenario, recorder=None):
-        super().__init__(scenario, "robot", scenario.robot.camera_frame, "robot.camera_frame", recorder)
+        super().__init__(scenario, scenario.run.physics_dt_s, recorder)
+        self.load_holder_world("robot", scenario.robot.camera_frame, "robot.camera_frame")
         sc = scenario
         self.laser = LaserPointer(self.scene, sc.laser.origin_m, sc.laser.aim_m, sc.laser.spot_radius_m)
         self.controller = self.make_controller()
         self.detector = SpotDetectorParams(sc.vision.threshold, sc.vision.min_area_px, sc.vision.max_area_px,
                                            sc.vision.max_elongation)
-        self.measurement: np.ndarray | None = None
+        self.measurement: Measurement | None = None
         self.measured_px: list = []   # per processed frame: (u, v), or nan when lost
         self.true_px: list = []       # per processed frame: (u, v), or nan when out of view (truth)
         if recorder is not None:
             recorder.start(self)
 
-    def make_controller(self) -> PointIBVS:
-        """Point IBVS with the calibration the scenario gives (the true intrinsics by default);
-        sets the goal pixel self.desired_px."""
-        c, ctl = self.scenario.camera, self.scenario.controller
+    def make_controller(self):
+        """The [controller] table's law (parts.py), told the holder's model, the calibration the
+        scenario gives (the true intrinsics by default) and the spot's goal self.desired_px."""
+        sc = self.scenario
+        c, ctl = sc.camera, sc.controller
         calibration = Intrinsics(*ctl.intrinsics, c.width, c.height) if ctl.intrinsics else self.intrinsics
         self.desired_px = np.array(ctl.desired_px or (calibration.cx, calibration.cy))
-        return PointIBVS(PointServoParams(ctl.gain, ctl.dof, ctl.interaction, ctl.depth_m, self.desired_px),
-                         self.holder, calibration)
-
-    def camera_pose(self) -> np.ndarray:
-        return self.link_pose(self.scenario.robot.camera_frame)
+        law = law_class(ctl.law, "controller.law", sc.source, (Path(sc.source).parent, Path.cwd()))
+        context = ControlContext(1.0 / ctl.rate_hz, self.plant.holder, calibration, {"spot": self.desired_px})
+        return law(law_params(law, ctl), context)
 
     def true_spot_px(self, wMc: np.ndarray) -> np.ndarray:
         """Projection of the true spot by the true camera; nan when absent or out of view."""
@@ -51,14 +53,15 @@ class Centering(Loop):
 
     def process(self, frame: Frame) -> None:
         det = detect_spot(frame.image, self.detector)
-        self.measurement = det.spot.uv if det.spot is not None else None
-        self.measured_px.append(self.measurement if self.measurement is not None else np.full(2, np.nan))
+        spot = det.spot.uv if det.spot is not None else None
+        self.measurement = Measurement(frame.step * self.dt, frame.encoders, {"spot": spot}, det)
+        self.measured_px.append(spot if spot is not None else np.full(2, np.nan))
         self.true_px.append(frame.truth["spot_px"])
         if self.recorder is not None:
             self.recorder.frame(self, frame, det)
 
-    def command(self) -> np.ndarray:
-        return self.controller.command(self.measurement, self.q.copy())
+    def command(self) -> np.ndarray | None:
+        return self.controller.command(self.t, self.measurement, self.plant.encoders())
 
     def task_metrics(self) -> dict:
         if not self.true_px:

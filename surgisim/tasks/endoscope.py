@@ -25,55 +25,32 @@ true Jacobian at the reference: central differences of that pixel through the co
 per motor radian, the transmission without backlash (bending_per_motor); the chain's tip (PyBullet)
 against the exact arc's at the end.
 """
-import math
-from collections import deque
 
 import numpy as np
 
 from surgisim import metrics as m
-from surgisim.camera.acquisition import Acquisition, Frame
+from surgisim.camera.acquisition import Frame
 from surgisim.control.endoscope_servo import EndoscopeServo, ServoParams
-from surgisim.errors import ScenarioError
-from surgisim.fields import resolve
-from surgisim.kinematics.continuum import FlexibleEndoscope, arc_pose, polar
-from surgisim.kinematics.transmission import CableDrive, CableTransmission, backlash_deg, bending_per_motor
+from surgisim.errors import ScenarioError, loading
+from surgisim.kinematics.continuum import arc_pose, polar
+from surgisim.kinematics.transmission import backlash_deg, bending_per_motor
 from surgisim.linalg import homogeneous, rpy_matrix
-from surgisim.runner import CameraWorld, History, finite_or_none, load_phantom, loading, run_steps, steps
-from surgisim.sections import TASKS
+from surgisim.plants.endoscope import CableEndoscope
+from surgisim.runner import Loop
 from surgisim.vision.tracking import PatchParams, PatchTracker
 
 SETTLE_PERIODS = 3       # breathing periods the repetitive controller learns before the overall residual
 CONVERGED_RATIO = 0.15   # periods_to_converge: the first period from which every one stays at or below this ratio
 
 
-def transmission(section) -> CableTransmission:
-    return CableTransmission(section.cable_radius_m, section.pulley_radius_m, section.backlash_rad,
-                             section.dead_zone_rad, section.compliance)
-
-
-class Endoscope(CameraWorld):
+class Endoscope(Loop):
     def __init__(self, scenario, recorder=None):
         sc = self.scenario = scenario
-        super().__init__(sc.camera, sc.run.physics_dt_s)
-        self.wMo, self.organ_body, self.organ = load_phantom(self.scene, sc)
+        super().__init__(sc, sc.run.physics_dt_s, recorder)
+        self.load_phantom()
+        self.plant = CableEndoscope(self.scene, sc.source, sc.endoscope, sc.transmission)
 
-        es = sc.endoscope
-        self.wMb = homogeneous(rpy_matrix(np.radians(es.base_rpy_deg)), es.base_xyz)
-        urdf = resolve(es.urdf)
-        with loading(sc.source, "endoscope.urdf"):
-            self.robot, self.links = self.scene.load_robot(urdf, self.wMb)
-            self.model = FlexibleEndoscope(urdf, self.wMb)
-        self.params = transmission(sc.transmission)
-        self.motors = np.array(es.motors0_rad)
-        self.drive = CableDrive(self.params, self.motors)
-        self.bend = self.drive(self.motors)
-
-        c = sc.camera
-        self.acquisition = Acquisition(steps(c.latency_s, self.dt), c.noise_std, np.random.default_rng(sc.run.seed))
-        self.camera_every = steps(1.0 / c.rate_hz, self.dt)
-        self.compute_delay = steps(sc.controller.compute_delay_s, self.dt)
-
-        ctl, v = sc.controller, sc.vision
+        c, ctl, v = sc.camera, sc.controller, sc.vision
         self.patch = PatchParams(v.template_px, v.search_px, v.min_score)
         self.patch_px = np.array(v.patch_px or (c.cx, c.cy))
         self.desired_px = np.array(ctl.desired_px or (c.cx, c.cy))
@@ -82,27 +59,15 @@ class Endoscope(CameraWorld):
             ctl.mode, ctl.gain, tuple(self.desired_px), period, ctl.repetitive_gain, ctl.q_taps, ctl.lead_frames,
             1.0 / ctl.breathing_hz, (ctl.period_min_s, ctl.period_max_s),
             ctl.backlash_rad, ctl.backlash_compensation == "on",
-            ctl.identify_preload_rad, ctl.identify_step_rad, ctl.identify_settle_s), self.motors)
+            ctl.identify_preload_rad, ctl.identify_step_rad, ctl.identify_settle_s), self.plant.encoders())
         self.tracker: PatchTracker | None = None
         self.rP: np.ndarray | None = None          # the target in the organ's rest frame (truth)
         self.wMc_ref: np.ndarray | None = None     # the camera at motion.start_s (truth)
         self.bend_ref: np.ndarray | None = None
-        self._setpoints: deque = deque()
-        self.history = History()          # per processed frame: exposure time, camera pose (truth)
         self.true_px: list = []
         self.measured_px: list = []
-        self.recorder = recorder
-        self._pose_robot()
         if recorder is not None:
             recorder.start(self)
-
-    def controls(self) -> np.ndarray:
-        """x = (insertion, roll, bend_x, bend_y) of the true bending."""
-        es = self.scenario.endoscope
-        return np.array([es.insertion_m, math.radians(es.roll_deg), *self.bend])
-
-    def _pose_robot(self) -> None:
-        self.scene.set_joints(self.robot, self.model.joint_values(self.controls()))
 
     def target_px(self, wMc: np.ndarray, t: float) -> np.ndarray:
         """The target's true pixel seen from wMc at time t."""
@@ -128,59 +93,44 @@ class Endoscope(CameraWorld):
         match = self.tracker(frame.image)
         self.controller.measure(match.uv, frame.encoders)
         t = frame.step * self.dt
-        self.history.frame_t.append(t)
-        self.history.wMc.append(frame.truth["wMc"])
         self.true_px.append(self.target_px(frame.truth["wMc"], t))
         self.measured_px.append(match.uv if match.uv is not None else np.full(2, np.nan))
         if self.recorder is not None:
             self.recorder.frame(self, frame, match)
 
-    def step(self) -> None:
-        """One physics step (see the module docstring)."""
-        self.organ.update(self.organ_body, self.t)
-        while self._setpoints and self._setpoints[0][0] <= self.n:
-            self.motors = self._setpoints.popleft()[1]
-        self.bend = self.drive(self.motors)
-        self._pose_robot()
-        if self.n % self.camera_every == 0:
-            wMc = self.model.tool_pose(self.controls())
-            if self.wMc_ref is None and self.t >= self.scenario.motion.start_s - 1e-9:
-                self.wMc_ref, self.bend_ref = wMc, self.bend.copy()
-            self.acquisition.expose(self.n, self.render(wMc), self.motors.copy(), {"wMc": wMc})
-        for frame in self.acquisition.delivered(self.n):
-            self.process(frame)
-        if self.n % self.camera_every == 0 and self.tracker is not None:
-            self._setpoints.append((self.n + self.compute_delay, self.controller.command(self.t)))
-        if self.recorder is not None:
-            self.recorder.state(self)
-        self.n += 1
+    def prepare_exposure(self, wMc: np.ndarray) -> dict:
+        """The reference for the disturbance: the camera at motion.start_s."""
+        if self.wMc_ref is None and self.t >= self.scenario.motion.start_s - 1e-9:
+            self.wMc_ref, self.bend_ref = wMc, self.plant.bend.copy()
+        return {}
 
-    def run(self, duration: float | None = None, progress=None) -> dict:
-        n_steps = steps(duration if duration is not None else self.scenario.run.duration_s, self.dt)
-        return self.metrics(run_steps(self.step, n_steps, progress))
+    def command(self) -> np.ndarray | None:
+        """Motor setpoints, once the patch is followed (before: hold)."""
+        return None if self.tracker is None else self.controller.command(self.t)
 
     # --- metrics (ground truth) -------------------------------------------------------------
     def true_jacobian(self, h: float = 1e-6) -> np.ndarray:
         """d(u, v) / d(motor) (px/rad) at the reference, the organ at rest (central differences)."""
-        es, k = self.scenario.endoscope, bending_per_motor(self.params)
+        k = bending_per_motor(self.plant.params)
         columns = []
         for i in range(2):
             pixels = []
             for sign in (1.0, -1.0):
                 bend = self.bend_ref.copy()
                 bend[i] += sign * h
-                wMc = self.model.tool_pose([es.insertion_m, math.radians(es.roll_deg), *bend])
+                wMc = self.plant.model.tool_pose(self.plant.controls(bend))
                 pixels.append(self.target_px(wMc, self.scenario.motion.start_s))
             columns.append(k * (pixels[0] - pixels[1]) / (2 * h))
         return np.column_stack(columns)
 
     def tip_arc_error(self) -> float:
         """|PyBullet chain tip - exact constant-curvature tip| (m) at the current bending."""
-        x = self.controls()
+        plant = self.plant
+        x = plant.controls()
         theta, phi = polar(x[2:])
-        exact = self.wMb @ homogeneous(rpy_matrix([0.0, 0.0, x[1]]), [0.0, 0.0, x[0]]) \
-            @ arc_pose(theta, phi, self.model.length)
-        chain, _ = self.scene.link_frame(self.robot, self.links["tip"])
+        exact = plant.wMb @ homogeneous(rpy_matrix([0.0, 0.0, x[1]]), [0.0, 0.0, x[0]]) \
+            @ arc_pose(theta, phi, plant.model.length)
+        chain, _ = self.scene.link_frame(plant.robot, plant.links["tip"])
         return float(np.linalg.norm(chain - exact[:3, 3]))
 
     def period_metrics(self, t: np.ndarray, residual: np.ndarray, disturbance: np.ndarray) -> dict:
@@ -200,13 +150,11 @@ class Endoscope(CameraWorld):
         return {"rms_residual_per_period_px": rms_per, "residual_ratio_per_period": ratios,
                 "periods_to_converge": converged}
 
-    def metrics(self, wall_time_s: float) -> dict:
+    def task_metrics(self) -> dict:
         sc, ctl = self.scenario, self.controller
         out = {"mode": sc.controller.mode, "backlash_compensation": sc.controller.backlash_compensation,
-               "backlash_deg": backlash_deg(self.params), "tip_arc_error_m": self.tip_arc_error(),
+               "backlash_deg": backlash_deg(self.plant.params), "tip_arc_error_m": self.tip_arc_error(),
                "features_lost_frames": int(np.isnan(np.array(self.measured_px)[:, 0]).sum()) if self.measured_px else 0,
-               "frames": len(self.history.frame_t), "sim_time_s": self.t, "wall_time_s": wall_time_s,
-               "realtime_factor": self.t / wall_time_s if wall_time_s > 0 else None,
                "estimated_period_s": ctl.period_estimate_s, "final_stage": ctl.stage}
         if ctl.J_hat is not None and self.bend_ref is not None:
             J = self.true_jacobian()
@@ -224,4 +172,4 @@ class Endoscope(CameraWorld):
                 out["rms_residual_px"] = m.rms(residual[after])
                 out["rms_disturbance_px"] = m.rms(disturbance[after] - disturbance[after].mean(axis=0))
                 out["residual_ratio"] = out["rms_residual_px"] / out["rms_disturbance_px"]
-        return finite_or_none({k: out.get(k) for k in TASKS[sc.task].metrics})
+        return out

@@ -60,7 +60,7 @@ class HeartTracking(Krupa):
         self.mark_lost_frames = 0                  # laser frames with the spot centre but not the whole mark
 
     def tip(self, q: np.ndarray) -> np.ndarray:
-        return self.holder.tool_pose(q)[:3, 3]
+        return self.plant.holder.tool_pose(q)[:3, 3]
 
     # --- perception -----------------------------------------------------------------------------
     def perceive(self, frame: Frame):
@@ -74,7 +74,7 @@ class HeartTracking(Krupa):
         if blob is None or blob.clipped:
             self.mark_lost_frames += 1
             return det
-        wMtip = self.holder.tool_pose(frame.encoders)
+        wMtip = self.plant.holder.tool_pose(frame.encoders)
         P = beam_point(self.wMc, self.intrinsics, self.centre.value, wMtip)
         if self.compensator is None:          # the organ is still until the take-over: its surface
             self.surface.append(P)
@@ -126,10 +126,10 @@ class HeartTracking(Krupa):
             self._take_over()
         if self.compensator is None:
             return super().command()
-        x_dot = self.compensator.command(self.t, self.tip(self.q))
+        x_dot = self.compensator.command(self.t, self.tip(self.plant.q))
         self._record_truth()
         q_dot = np.zeros(4)
-        q_dot[DRIVEN] = damped_pinv(self.holder.position_jacobian(self.q)[:, DRIVEN]) @ x_dot
+        q_dot[DRIVEN] = damped_pinv(self.plant.holder.position_jacobian(self.plant.q)[:, DRIVEN]) @ x_dot
         return q_dot
 
     # --- truth for metrics ------------------------------------------------------------------------
@@ -140,7 +140,7 @@ class HeartTracking(Krupa):
         return (self.organ.pose(t) @ self.rP)[:3]
 
     def _record_truth(self) -> None:
-        wMtip = self.link_pose("tip")
+        wMtip = self.plant.link_pose("tip")
         hit = self.scene.ray_cast(wMtip[:3, 3] + 1e-4 * wMtip[:3, 2], wMtip[:3, 3] + 0.5 * wMtip[:3, 2])
         vertical = self.compensator.predictors[2]
         record = {"t": self.t, "target": self.true_target(self.t), "tip": wMtip[:3, 3],

@@ -48,9 +48,10 @@ class Krupa(Loop):
     """The instrument on its holder, a fixed camera, blink detection and the stage machine."""
 
     def __init__(self, scenario, recorder=None):
-        super().__init__(scenario, "instrument", "tip", "instrument.urdf", recorder, scenario.lights.exposure_s)
+        super().__init__(scenario, scenario.run.physics_dt_s, recorder, scenario.lights.exposure_s)
+        self.load_holder_world("instrument", "tip", "instrument.urdf")
         sc = scenario
-        missing = [name for name in FIBRES + LEDS if name not in self.links]
+        missing = [name for name in FIBRES + LEDS if name not in self.plant.links]
         if missing:
             raise ScenarioError(f"{sc.source}: instrument.urdf: expected links {', '.join(FIBRES + LEDS)}, "
                                 f"missing {', '.join(missing)}")
@@ -83,7 +84,7 @@ class Krupa(Loop):
     # --- the world at an exposure -------------------------------------------------------------
     def _fibre_rays(self) -> list:
         """(origin, unit direction) of each beam in the world, from the fibre links (truth)."""
-        return [(M[:3, 3] + 5e-4 * M[:3, 2], M[:3, 2]) for M in (self.link_pose(f) for f in FIBRES)]
+        return [(M[:3, 3] + 5e-4 * M[:3, 2], M[:3, 2]) for M in (self.plant.link_pose(f) for f in FIBRES)]
 
     def _cast_fibres(self, level: float) -> list:
         """Cast and draw the four spots at this brightness; their world points (None: no hit)."""
@@ -111,7 +112,7 @@ class Krupa(Loop):
     def true_depth(self, M: np.ndarray | None = None) -> float | None:
         """Distance (m) from the tip (pose M, the current one by default) along the shaft axis to
         the tissue (truth)."""
-        M = self.link_pose("tip") if M is None else M
+        M = self.plant.link_pose("tip") if M is None else M
         hit = self.scene.ray_cast(M[:3, 3] + 1e-4 * M[:3, 2], M[:3, 3] + 0.5 * M[:3, 2])
         return None if hit is None else float(np.linalg.norm(hit[0] - M[:3, 3]))
 
@@ -135,11 +136,11 @@ class Krupa(Loop):
         led_level = on_fraction(t0, t0 + self.exposure_s, cycle, phase + cycle / 2, self.exposure_s)
         spots = self._cast_fibres(laser_level)
         eye = wMc[:3, 3]
-        wMtip = self.link_pose("tip")
+        wMtip = self.plant.link_pose("tip")
         axis = wMtip[:3, 2]
         led_points = []
         for led, name in zip(self.leds, LEDS):
-            wMb = billboard(self.link_pose(name)[:3, 3], eye, axis, SHAFT_RADIUS + self.scenario.lights.led_radius_m)
+            wMb = billboard(self.plant.link_pose(name)[:3, 3], eye, axis, SHAFT_RADIUS + self.scenario.lights.led_radius_m)
             led.show(wMb, led_level)
             led_points.append(wMb[:3, 3])
         return {"laser_level": laser_level, "led_level": led_level, "spots_px": self._truth_px(spots, wMtip),
@@ -184,24 +185,24 @@ class Krupa(Loop):
             self.jw_true_columns[axis] = self.true_jw()[:, axis]
             if len(self.jw_true_columns) == 2:
                 self.jw_true_at_identification = np.column_stack([self.jw_true_columns[0], self.jw_true_columns[1]])
-        return damped_pinv(self.holder.trocar_jacobian(self.q)) @ W
+        return damped_pinv(self.plant.holder.trocar_jacobian(self.plant.q)) @ W
 
     # --- truth for metrics -----------------------------------------------------------------------
     def true_jw(self) -> np.ndarray:
         """True J_w (px/rad: spot-centre image motion per rotation about the trocar's x, y) by
         central differences of the true spot centre, beams cast without drawing; the robot is put
         back where it was."""
-        q0 = self.q.copy()
-        Jt_inv = np.linalg.inv(self.holder.trocar_jacobian(q0))
+        q0 = self.plant.q.copy()
+        Jt_inv = np.linalg.inv(self.plant.holder.trocar_jacobian(q0))
         columns = []
         for axis in range(2):
             centres = []
             for sign in (1.0, -1.0):
-                self.scene.set_joints(self.robot, q0 + Jt_inv @ (sign * _FD_STEP * np.eye(4)[axis]))
+                self.scene.set_joints(self.plant.robot, q0 + Jt_inv @ (sign * _FD_STEP * np.eye(4)[axis]))
                 hits = [self.scene.ray_cast(o, o + d) for o, d in self._fibre_rays()]
                 centres.append(self.true_centre_px([None if h is None else h[0] for h in hits]))
             columns.append((centres[0] - centres[1]) / (2 * _FD_STEP))
-        self.scene.set_joints(self.robot, q0)
+        self.scene.set_joints(self.plant.robot, q0)
         return np.column_stack(columns)
 
     def scores_stability(self) -> bool:

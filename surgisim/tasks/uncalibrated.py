@@ -28,17 +28,17 @@ class UncalibratedReach(Centering):
         reach = TaskPrimitive(goal=(Alignment("point_to_point", ("spot", "goal")),), done=ctl.done_px, hold=ctl.hold)
         params = params_from_section(ctl, INPUTS, "spot")
         self.jacobian_truth: dict[str, float] = {}
-        return UncalibratedServo(params, (reach,), len(self.q), starting_jacobian(ctl))
+        return UncalibratedServo(params, (reach,), len(self.plant.q), starting_jacobian(ctl))
 
     def process(self, frame: Frame) -> None:
         super().process(frame)
         ctl = self.controller
         if ctl.J is not None and "initial" not in self.jacobian_truth:  # the estimate servoing starts from
             self.jacobian_truth["initial"] = self.jacobian_error(ctl.J, frame.encoders)
-        ctl.frame(frame.step * self.dt, frame.encoders, {"spot": self.measurement, "goal": self.desired_px})
+        ctl.frame(frame.step * self.dt, frame.encoders, {"spot": self.measurement.get("spot"), "goal": self.desired_px})
 
     def command(self) -> np.ndarray:
-        return self.controller.command(self.q.copy())
+        return self.controller.command(self.plant.q.copy())
 
     def true_jacobian(self, q: np.ndarray, h: float = 1e-6) -> np.ndarray:
         """d(spot pixel)/d(inputs) at joints q, by central differences of the true projection (truth)."""
@@ -47,7 +47,7 @@ class UncalibratedReach(Centering):
         for i in INPUTS:
             dq = np.zeros(len(q))
             dq[i] = h
-            plus, minus = (self.intrinsics.project((np.linalg.inv(self.holder.tool_pose(q + s * dq)) @ np.append(P, 1))[:3])
+            plus, minus = (self.intrinsics.project((np.linalg.inv(self.plant.holder.tool_pose(q + s * dq)) @ np.append(P, 1))[:3])
                            for s in (1.0, -1.0))
             columns.append((plus - minus) / (2 * h))
         return np.column_stack(columns)
@@ -63,5 +63,5 @@ class UncalibratedReach(Centering):
         out.update(identification_time_s=ctl.identification_time, final_stage=ctl.stage,
                    broyden_updates=ctl.updates,
                    jacobian_error_initial=self.jacobian_truth.get("initial"),
-                   jacobian_error_final=self.jacobian_error(ctl.J, self.q) if ctl.J is not None else None)
+                   jacobian_error_final=self.jacobian_error(ctl.J, self.plant.q) if ctl.J is not None else None)
         return out

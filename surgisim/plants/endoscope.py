@@ -1,0 +1,59 @@
+"""The cable-driven flexible endoscope as a plant: motor setpoints (rad) in, motor encoders out.
+
+The base pose wMb (base z the insertion direction) and the insertion (m) and roll held from the
+[endoscope] table; the bending section is driven by two motors through the cable transmission
+(kinematics/transmission.py: backlash, dead zone, compliance). The motors are position-servoed,
+ideally: a setpoint is where the motor is once it has reached the plant, and the bending it gives
+poses PyBullet's chain (continuum.py joint_values). The camera at the tip is posed by Pinocchio's
+model of the same URDF.
+"""
+import math
+
+import numpy as np
+
+from surgisim.errors import loading
+from surgisim.fields import resolve
+from surgisim.kinematics.continuum import FlexibleEndoscope
+from surgisim.kinematics.transmission import CableDrive, CableTransmission
+from surgisim.linalg import homogeneous, rpy_matrix
+
+
+def transmission(section) -> CableTransmission:
+    """The [transmission] table's truth."""
+    return CableTransmission(section.cable_radius_m, section.pulley_radius_m, section.backlash_rad,
+                             section.dead_zone_rad, section.compliance)
+
+
+class CableEndoscope:
+    def __init__(self, scene, source: str, endoscope, cables):
+        self.scene = scene
+        self.config = endoscope
+        self.wMb = homogeneous(rpy_matrix(np.radians(endoscope.base_rpy_deg)), endoscope.base_xyz)
+        urdf = resolve(endoscope.urdf)
+        with loading(source, "endoscope.urdf"):
+            self.robot, self.links = scene.load_robot(urdf, self.wMb)
+            self.model = FlexibleEndoscope(urdf, self.wMb)
+        self.params = transmission(cables)
+        self.motors = np.array(endoscope.motors0_rad)
+        self.drive = CableDrive(self.params, self.motors)
+        self.command(self.motors)
+
+    def controls(self, bend: np.ndarray | None = None) -> np.ndarray:
+        """x = (insertion, roll, bend_x, bend_y), the true bending by default."""
+        bend = self.bend if bend is None else bend
+        return np.array([self.config.insertion_m, math.radians(self.config.roll_deg), *bend])
+
+    def encoders(self) -> np.ndarray:
+        return self.motors.copy()
+
+    def camera_pose(self) -> np.ndarray:
+        return self.model.tool_pose(self.controls())
+
+    def command(self, motors: np.ndarray | None) -> None:
+        if motors is not None:
+            self.motors = motors
+        self.bend = self.drive(self.motors)
+        self.scene.set_joints(self.robot, self.model.joint_values(self.controls()))
+
+    def advance(self, dt: float) -> None:
+        """Nothing moves between setpoints (ideal position servos)."""

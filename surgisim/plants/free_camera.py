@@ -1,0 +1,25 @@
+"""A free-flying camera as a plant: its twist [v; w] (camera frame, m/s and rad/s) in, its
+odometry out (the commanded translation integrated along its own x and y axes, m, as a robot
+knows its own motion). Each physics step moves wMc <- wMc exp(v_c dt) (Pinocchio's exp6)."""
+import numpy as np
+import pinocchio as pin
+
+
+class FreeCamera:
+    def __init__(self, wMc: np.ndarray):
+        self.wMc = wMc
+        self.twist = np.zeros(6)
+        self.odometry = np.zeros(2)
+
+    def encoders(self) -> np.ndarray:
+        return self.odometry.copy()
+
+    def camera_pose(self) -> np.ndarray:
+        return self.wMc
+
+    def command(self, twist: np.ndarray | None) -> None:
+        self.twist = np.zeros(6) if twist is None else twist
+
+    def advance(self, dt: float) -> None:
+        self.wMc = self.wMc @ pin.exp6(pin.Motion(self.twist * dt)).homogeneous
+        self.odometry = self.odometry + self.twist[:2] * dt

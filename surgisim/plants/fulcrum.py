@@ -1,0 +1,73 @@
+"""The fulcrum holder as a plant: joint-rate commands through the drives to the joints.
+
+A command (joint rates, rad/s and m/s) is clipped to the velocity limits when it reaches the
+drives; over each physics step the drives respond (a first-order lag and an acceleration limit,
+ideal by default; kinematics/joints.py), the joints integrate within their position limits and
+PyBullet's robot is posed; the fulcrum error is measured on PyBullet's shaft link (truth).
+"""
+import numpy as np
+
+from surgisim.fields import resolve
+from surgisim.kinematics.joints import integrate, respond, saturate
+from surgisim.kinematics.rcm import SHAFT_LINK, FulcrumHolder, fulcrum_error
+from surgisim.linalg import homogeneous, rpy_matrix
+from surgisim.errors import ScenarioError, loading
+
+
+class FulcrumPlant:
+    """The holder of the scenario table `key` ("robot", "instrument"); tool_frame the URDF link
+    its kinematics are about (the camera, the instrument tip), chosen by the scenario key
+    frame_key."""
+
+    def __init__(self, scene, source: str, cfg, key: str, tool_frame: str, frame_key: str):
+        self.scene = scene
+        self.wMt = homogeneous(rpy_matrix(np.radians(cfg.trocar_rpy_deg)), cfg.trocar_xyz)
+        urdf = resolve(cfg.urdf)
+        with loading(source, f"{key}.urdf"):
+            self.robot, self.links = scene.load_robot(urdf, self.wMt)
+        if tool_frame not in self.links:
+            raise ScenarioError(f"{source}: {frame_key}: no link {tool_frame!r} in {urdf.name} "
+                                f"(links: {', '.join(self.links)})")
+        with loading(source, f"{key}.urdf"):
+            self.holder = FulcrumHolder(urdf, tool_frame, self.wMt)
+        self.tool_frame = tool_frame
+        self.shaft_link = self.links[SHAFT_LINK]
+        self.time_constant = cfg.time_constant_s
+        self.accel_limit = np.array(cfg.accel_limit) if cfg.accel_limit else np.full(4, np.inf)
+        self.velocity_limit = np.array(cfg.velocity_limit) if cfg.velocity_limit else self.holder.velocity_limit
+        q0 = np.array(cfg.q0)
+        if np.any(q0 < self.holder.lower) or np.any(q0 > self.holder.upper):
+            raise ScenarioError(f"{source}: {key}.q0: expected values within the joint limits "
+                                f"{np.round(self.holder.lower, 4).tolist()} .. {np.round(self.holder.upper, 4).tolist()}, "
+                                f"got {list(cfg.q0)}")
+        self.q = q0
+        self.qdot_cmd = np.zeros(4)
+        self.qdot = np.zeros(4)
+        self.scene.set_joints(self.robot, self.q)
+        self.fulcrum_now = self.fulcrum_max = self.fulcrum_error()
+
+    def encoders(self) -> np.ndarray:
+        return self.q.copy()
+
+    def camera_pose(self) -> np.ndarray:
+        """The tool frame's pose as PyBullet has it (the camera, eye-in-hand)."""
+        return self.link_pose(self.tool_frame)
+
+    def command(self, qdot: np.ndarray | None) -> None:
+        self.qdot_cmd = np.zeros(4) if qdot is None else saturate(qdot, self.velocity_limit)
+
+    def advance(self, dt: float) -> None:
+        qdot = respond(self.qdot, self.qdot_cmd, dt, self.time_constant, self.accel_limit)
+        self.q, self.qdot = integrate(self.q, qdot, dt, self.holder.lower, self.holder.upper)
+        self.scene.set_joints(self.robot, self.q)
+        self.fulcrum_now = self.fulcrum_error()
+        self.fulcrum_max = max(self.fulcrum_max, self.fulcrum_now)
+
+    def fulcrum_error(self) -> float:
+        p, R = self.scene.link_frame(self.robot, self.shaft_link)
+        return fulcrum_error(self.wMt[:3, 3], p, R[:, 2])
+
+    def link_pose(self, link: str) -> np.ndarray:
+        """World pose of a robot link, as PyBullet has it (truth)."""
+        p, R = self.scene.link_frame(self.robot, self.links[link])
+        return homogeneous(R, p)
