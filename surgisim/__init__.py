@@ -7,5 +7,6 @@ from pathlib import Path
 
 __version__ = "0.1.0"
 
-#: Repository root: holds robots/, phantoms/ and scenarios/ next to the package.
+#: Repository root in a checkout: holds robots/, phantoms/ and scenarios/ next to the package. An
+#: installed wheel ships them inside the package; surgisim.data.root() finds them in either case.
 ROOT = Path(__file__).resolve().parent.parent

@@ -9,14 +9,15 @@ from pathlib import Path
 
 import cv2
 
-from surgisim import ROOT
+from surgisim import data
 from surgisim.errors import ScenarioError
 
 
-def resolve(relative: str) -> Path:
-    """A path key's value, resolved against the repository root unless absolute."""
-    p = Path(relative)
-    return p if p.is_absolute() else ROOT / p
+def resolve(relative: str, base: Path | None = None) -> Path:
+    """A path key's value as a file path: itself if absolute, else the first that exists of
+    base / value (base: the scenario's folder) and the bundled data's root / value (surgisim/data.py).
+    The loader stores path values resolved (absolute), so the simulation's calls need no base."""
+    return data.find_file(relative, base) or data.candidates(relative, base)[-1]
 
 
 def _spec(default, kind, **rules):
@@ -50,8 +51,8 @@ def rows(default, width):
 
 
 def path(default):
-    """A file path, relative to the repository root (or absolute); it must exist. A default of
-    "" makes it optional ("": none)."""
+    """A file path, absolute or relative (to the scenario's folder, then the bundled data: see
+    surgisim/data.py); it must exist. A default of "" makes it optional ("": none)."""
     return _spec(default, "path", allow_empty=default == "")
 
 
@@ -64,8 +65,9 @@ def _number(x) -> bool:
     return isinstance(x, (int, float)) and not isinstance(x, bool)
 
 
-def check_value(where: str, key: str, value, meta: dict):
-    """Validate one value against its field's rules; returns the value converted."""
+def check_value(where: str, key: str, value, meta: dict, base: Path | None = None):
+    """Validate one value against its field's rules; returns the value converted (a path: the
+    absolute path of the file it names, looked for in base first, then in the bundled data)."""
     kind = meta["kind"]
 
     def fail(expected):
@@ -102,11 +104,13 @@ def check_value(where: str, key: str, value, meta: dict):
             fail("a file path (string)")
         if value == "" and meta.get("allow_empty"):
             return value
-        if not resolve(value).is_file():
-            raise ScenarioError(f"{where}: {key}: file not found: {resolve(value)}")
-        if kind == "image" and cv2.imread(str(resolve(value)), cv2.IMREAD_REDUCED_GRAYSCALE_8) is None:
-            raise ScenarioError(f"{where}: {key}: expected an image file (PNG, JPEG), got {resolve(value)}")
-        return value
+        found = data.find_file(value, base)
+        if found is None:
+            looked = " or ".join(str(p) for p in data.candidates(value, base))
+            raise ScenarioError(f"{where}: {key}: file not found: {value!r} (looked for {looked})")
+        if kind == "image" and cv2.imread(str(found), cv2.IMREAD_REDUCED_GRAYSCALE_8) is None:
+            raise ScenarioError(f"{where}: {key}: expected an image file (PNG, JPEG), got {found}")
+        return str(found)
     if kind == "vector":
         n = meta["n"]
         what = f"a list of {n} finite numbers" if n else "a list of finite numbers"

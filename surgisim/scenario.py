@@ -10,6 +10,7 @@ import dataclasses
 import difflib
 import math
 import operator
+import os
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
@@ -17,13 +18,13 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from surgisim import ROOT
+from surgisim import data
 from surgisim.errors import ScenarioError
 from surgisim.fields import check_value, resolve
 from surgisim.sections import TASKS
 from surgisim.specification import build_sequence
 
-__all__ = ["Scenario", "ScenarioError", "load", "find", "resolve", "scenario_dir", "parse_override"]
+__all__ = ["Scenario", "ScenarioError", "load", "find", "is_path", "resolve", "scenario_dir", "parse_override"]
 
 _OPS = {"<": operator.lt, "<=": operator.le, ">": operator.gt, ">=": operator.ge, "==": operator.eq}
 
@@ -70,13 +71,25 @@ class Scenario:
 
 
 def scenario_dir() -> Path:
-    return ROOT / "scenarios"
+    """The bundled scenarios (surgisim/data.py: the repository's scenarios/ in a checkout)."""
+    return data.root() / "scenarios"
 
 
-def find(name_or_path: str) -> Path:
-    """A scenario by name (scenarios/NAME.toml) or by path."""
-    p = Path(name_or_path)
-    if p.suffix == ".toml" or p.exists():
+def is_path(name_or_path: str | Path) -> bool:
+    """A scenario argument names a file when it ends in .toml or has a folder separator; else it
+    is the name of a bundled scenario (whatever files the current directory holds)."""
+    if isinstance(name_or_path, Path):
+        return True
+    seps = [os.sep] + ([os.altsep] if os.altsep else [])
+    return Path(name_or_path).suffix == ".toml" or any(sep in name_or_path for sep in seps)
+
+
+def find(name_or_path: str | Path) -> Path:
+    """A bundled scenario by name (scenarios/NAME.toml) or a scenario file by path (see is_path)."""
+    if is_path(name_or_path):
+        p = Path(name_or_path)
+        if p.is_dir():
+            raise ScenarioError(f"{p}: expected a scenario file (.toml), got a folder")
         if not p.is_file():
             raise ScenarioError(f"{p}: no such scenario file")
         return p
@@ -85,7 +98,8 @@ def find(name_or_path: str) -> Path:
         names = sorted(f.stem for f in scenario_dir().glob("*.toml"))
         hint = difflib.get_close_matches(name_or_path, names, n=1)
         raise ScenarioError(f"no scenario named {name_or_path!r}" + (f" (did you mean {hint[0]!r}?)" if hint else "")
-                            + f"; available: {', '.join(names)}")
+                            + f"; available: {', '.join(names)} (a scenario file's path needs .toml or a folder: "
+                            f"./{name_or_path}.toml)")
     return candidate
 
 
@@ -94,13 +108,16 @@ def _suggest(key: str, valid) -> str:
     return f" (did you mean {hint[0]!r}?)" if hint else f" (valid: {', '.join(valid)})"
 
 
-def _build(section_cls, where: str, section: str, table: dict):
+def _build(section_cls, where: str, section: str, table: dict, base: Path, overridden: set):
+    """A section's dataclass from its table; relative paths are looked for in base (the scenario's
+    folder) or, for --set values (overridden), the current directory, then in the bundled data."""
     fields = {f.name: f for f in dataclasses.fields(section_cls)}
     values = {}
     for key, value in table.items():
         if key not in fields:
             raise ScenarioError(f"{where}: unknown key {section}.{key}{_suggest(key, fields)}")
-        values[key] = check_value(where, f"{section}.{key}", value, fields[key].metadata)
+        values[key] = check_value(where, f"{section}.{key}", value, fields[key].metadata,
+                                  Path.cwd() if (section, key) in overridden else base)
     return section_cls(**values)
 
 
@@ -159,12 +176,16 @@ def parse_override(text: str) -> tuple[str, str, object]:
     return section, key, value
 
 
-def load(name_or_path: str, overrides: tuple[str, ...] = ()) -> Scenario:
+def load(name_or_path: str | Path, overrides: tuple[str, ...] = ()) -> Scenario:
     """Read, override and validate a scenario. Raises ScenarioError with a one-line message."""
     source = find(name_or_path)
     where = str(source)
     try:
-        raw = tomllib.loads(source.read_text())
+        raw = tomllib.loads(source.read_bytes().decode("utf-8"))
+    except OSError as exc:
+        raise ScenarioError(f"{where}: cannot read the scenario file ({exc.strerror})") from None
+    except UnicodeDecodeError:
+        raise ScenarioError(f"{where}: expected a TOML scenario file (UTF-8 text), got a binary file") from None
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{where}: not valid TOML: {exc}") from None
     task_name = raw.pop("task", "centering")
@@ -172,11 +193,13 @@ def load(name_or_path: str, overrides: tuple[str, ...] = ()) -> Scenario:
         raise ScenarioError(f"{where}: task: expected one of {', '.join(map(repr, TASKS))}, got {task_name!r}")
     task = TASKS[task_name]
     tables = [*task.sections, "expect"]
+    overridden = set()
     for text in overrides:
         section, key, value = parse_override(text)
         if section not in tables:
             raise ScenarioError(f"--set {text!r}: unknown section {section!r}{_suggest(section, tables)}")
         raw.setdefault(section, {})[key] = value
+        overridden.add((section, key))
     description = raw.pop("description", "")
     if not isinstance(description, str):
         raise ScenarioError(f"{where}: description: expected a string, got {description!r}")
@@ -186,7 +209,8 @@ def load(name_or_path: str, overrides: tuple[str, ...] = ()) -> Scenario:
             raise ScenarioError(f"{where}: unknown section [{section}]{_suggest(section, tables)}")
         if not isinstance(table, dict):
             raise ScenarioError(f"{where}: {section}: expected a [{section}] table, got {table!r}")
-    built = {s: _build(cls, where, s, raw.get(s, {})) for s, cls in task.sections.items()}
+    base = source.resolve().parent
+    built = {s: _build(cls, where, s, raw.get(s, {}), base, overridden) for s, cls in task.sections.items()}
     if sequence is not None:
         built["sequence"] = sequence
     scenario = Scenario(name=source.stem, source=where, description=description, task=task_name, sections=built,
