@@ -52,9 +52,11 @@ class ControlContext:
     desired: dict
 
 
-def find_class(spec: str, key: str, where: str, folders: tuple = ()) -> type:
-    """The class named "package.module:Class". A module not found on the path is looked for in
-    folders (the scenario's own, then the current directory). Errors name the key."""
+def find_class(spec: str, key: str, where: str) -> type:
+    """The class named "package.module:Class" by the key `key` of the scenario file `where`. A
+    module not found on the path is looked for in the scenario's folder, then the current
+    directory. Errors name the file and the key."""
+    folders = (Path(where).parent, Path.cwd())
     module_name, colon, name = spec.partition(":")
     if not colon or not module_name or not name:
         raise ScenarioError(f"{where}: {key}: expected \"package.module:Class\", got {spec!r}")
@@ -87,10 +89,10 @@ def _import(module_name: str, folders: tuple):
     return importlib.import_module(module_name)
 
 
-def law_class(spec: str, key: str, where: str, folders: tuple = ()) -> type:
+def law_class(spec: str, key: str, where: str) -> type:
     """A controller class with a command(t, measurement, encoders) method and, if it has keys, a
     Params frozen dataclass."""
-    cls = find_class(spec, key, where, folders)
+    cls = find_class(spec, key, where)
     if not callable(getattr(cls, "command", None)):
         raise ScenarioError(f"{where}: {key}: expected a class with a command(t, measurement, encoders) method, "
                             f"got {spec!r}")

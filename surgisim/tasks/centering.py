@@ -4,8 +4,6 @@ The camera rides on the holder; a laser fixed in space marks the organ; the spot
 (vision/spots.py) gives the measured pixel; point IBVS (control/ibvs.py) drives the holder.
 Metrics come from the true spot projected by the true camera (ground truth).
 """
-from pathlib import Path
-
 import numpy as np
 
 from surgisim import metrics as m
@@ -39,7 +37,7 @@ class Centering(Loop):
         c, ctl = sc.camera, sc.controller
         calibration = Intrinsics(*ctl.intrinsics, c.width, c.height) if ctl.intrinsics else self.intrinsics
         self.desired_px = np.array(ctl.desired_px or (calibration.cx, calibration.cy))
-        law = law_class(ctl.law, "controller.law", sc.source, (Path(sc.source).parent, Path.cwd()))
+        law = law_class(ctl.law, "controller.law", sc.source)
         context = ControlContext(1.0 / ctl.rate_hz, self.plant.holder, calibration, {"spot": self.desired_px})
         return law(law_params(law, ctl), context)
 
