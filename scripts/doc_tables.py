@@ -17,7 +17,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from surgisim.sections import TASKS  # noqa: E402
+from surgisim.scenario import _with_law  # noqa: E402
+from surgisim.tasks import TASKS  # noqa: E402
 
 DOCS = ROOT / "docs"
 
@@ -105,12 +106,15 @@ MEANINGS = {
         "compute_delay_s": ("s", "from a control step to its command acting"),
     },
     "Controller": {
+        "law": ("", "the control law, \"package.module:Class\" (surgisim/parts.py); its own keys join this table"),
+        "desired_px": ("px", "goal pixel ([]: the calibration's cx, cy)"),
+        "intrinsics": ("px", "the calibration [fx, fy, cx, cy] the law believes ([]: the true ones)"),
+    },
+    "PointIBVS.Params": {
         "dof": ("", "2: (w_x, w_y); 4: the whole feasible twist (w_x, w_y, w_z, v_z)"),
         "gain": ("1/s", "lambda"),
         "interaction": ("", "where L is evaluated: current, desired or mean feature"),
         "depth_m": ("m", "the depth estimate in L"),
-        "desired_px": ("px", "goal pixel ([]: the calibration's cx, cy)"),
-        "intrinsics": ("px", "the calibration [fx, fy, cx, cy] the law believes ([]: the true ones)"),
     },
     "Run": {
         "duration_s": ("s", "simulated time"),
@@ -133,7 +137,7 @@ MEANINGS = {
         "max_motion_px": ("px", "how far a feature may move between frames k-2 and k"),
         "collinear_tol_px": ("px", "how far an LED may lie from the line of the three"),
     },
-    "KrupaController": {
+    "KrupaStages": {
         "gain": ("1/s", "spot-centre servo gain k"),
         "depth_gain": ("1/s", "insertion servo gain k_d"),
         "desired_px": ("px", "spot-centre goal ([]: the camera's cx, cy)"),
@@ -300,16 +304,22 @@ MEANINGS = {
 }
 
 
+def tables(task) -> dict:
+    """A task's table classes; a table with a law (parts.py) with its default law's keys."""
+    return {name: _with_law(cls, "", name, {}) for name, cls in task.sections.items()}
+
+
 def meaning(cls, key: str) -> tuple[str, str]:
     for base in cls.__mro__:
-        if key in MEANINGS.get(base.__name__, {}):
-            return MEANINGS[base.__name__][key]
+        for name in (base.__qualname__, base.__name__):
+            if key in MEANINGS.get(name, {}):
+                return MEANINGS[name][key]
     raise SystemExit(f"doc_tables.py: no meaning for {cls.__name__}.{key}: add it to MEANINGS")
 
 
 def check_meanings() -> None:
     """Every documented key exists in some table class."""
-    classes = {c.__name__: c for task in TASKS.values() for cls in task.sections.values() for c in cls.__mro__}
+    classes = {c.__qualname__: c for task in TASKS.values() for cls in tables(task).values() for c in cls.__mro__}
     for name, keys in MEANINGS.items():
         fields = {f.name for f in dataclasses.fields(classes[name])} if name in classes else set()
         stale = [k for k in keys if k not in fields]
@@ -378,7 +388,7 @@ def users() -> dict:
     """class -> [(task, table name)] over every task."""
     out: dict = {}
     for task, spec in TASKS.items():
-        for name, cls in spec.sections.items():
+        for name, cls in tables(spec).items():
             out.setdefault(cls, []).append((task, name))
     return out
 
@@ -394,10 +404,10 @@ def anchor(cls) -> str:
 def task_keys(task: str) -> list[str]:
     spec = TASKS[task]
     lines = ["| table | kind | keys |", "|---|---|---|"]
-    for name, cls in spec.sections.items():
+    for name, cls in tables(spec).items():
         where = f"[{cls.__name__}](../tables.md#{anchor(cls)})" if shared(cls) else f"{cls.__name__} (below)"
         lines.append(f"| `[{name}]` | {where} | {', '.join(f.name for f in dataclasses.fields(cls))} |")
-    for name, cls in spec.sections.items():
+    for name, cls in tables(spec).items():
         if not shared(cls):
             lines += ["", f"### `[{name}]`: {cls.__name__}", ""]
             if summary(cls):

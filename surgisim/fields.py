@@ -50,6 +50,11 @@ def rows(default, width):
     return _spec(default, "rows", width=width)
 
 
+def names(default):
+    """A list of strings (import paths "package.module:Class")."""
+    return _spec(default, "names")
+
+
 def path(default):
     """A file path, absolute or relative (to the scenario's folder, then the bundled data: see
     surgisim/data.py); it must exist. A default of "" makes it optional ("": none)."""
@@ -61,12 +66,12 @@ def image(default):
     return _spec(default, "image")
 
 
-def plain_rules(default, default_factory=None) -> dict:
+def plain_rules(default, default_factory=None) -> dict | None:
     """The rules of a field declared without these helpers (a user's `gain: float = 1.0`): any
-    value of the default's type."""
+    value of the default's type; None for a default of another type."""
     value = default_factory() if callable(default_factory) else default
     if isinstance(value, bool) or not isinstance(value, (int, float, str, tuple, list)):
-        raise ScenarioError(f"expected a number, a string or a list as the default, got {value!r}")
+        return None
     if isinstance(value, str):
         return {"kind": "choice", "options": None}
     if isinstance(value, (tuple, list)):
@@ -136,6 +141,10 @@ def check_value(where: str, key: str, value, meta: dict, base: Path | None = Non
         if not all(in_bounds(x) for x in value):
             fail(f"{what}, each {bounds_text()}")
         return tuple(float(x) for x in value)
+    if kind == "names":
+        if not isinstance(value, list) or not all(isinstance(x, str) for x in value):
+            fail('a list of strings, e.g. ["package.module:Class"]')
+        return tuple(value)
     if kind == "rows":
         w = meta["width"]
         if not isinstance(value, list) or not all(

@@ -32,9 +32,9 @@ from surgisim.camera.model import Intrinsics, column_major, gl_projection, gl_vi
 from surgisim.errors import ScenarioError, loading
 from surgisim.fields import resolve
 from surgisim.linalg import homogeneous, rpy_matrix
+from surgisim.parts import find_class
 from surgisim.plants.fulcrum import FulcrumPlant
 from surgisim.scenario import Scenario
-from surgisim.sections import TASKS
 from surgisim.world.lights import Flasher, Placed, add_bright_patch, add_patch, add_specular_highlight
 from surgisim.world.phantom import MovingOrgan, motion_from_section
 from surgisim.world.scene import Lighting, Scene
@@ -66,9 +66,13 @@ def load_phantom(scene: Scene, sc: Scenario) -> tuple[np.ndarray, int, MovingOrg
     return wMo, organ_body, organ
 
 
-def finite_or_none(metrics: dict) -> dict:
-    """JSON-safe metrics: NaN and infinities become None."""
-    return {k: None if isinstance(v, float) and not math.isfinite(v) else v for k, v in metrics.items()}
+def reported(metrics: dict, names: tuple) -> dict:
+    """The metrics a task declares (its Task.metrics), in that order, JSON-safe: NaN and infinities
+    become None, an undefined one None. A metric computed but not declared is a defect in the task
+    (it would be dropped silently): AssertionError."""
+    undeclared = set(metrics) - set(names)
+    assert not undeclared, f"metrics computed but not declared in the task's METRICS: {sorted(undeclared)}"
+    return {k: None if isinstance(v := metrics.get(k), float) and not math.isfinite(v) else v for k in names}
 
 
 def steps(period: float, dt: float) -> int:
@@ -112,6 +116,11 @@ class Loop:
         self.compute_delay = steps(getattr(ctl, "compute_delay_s", 0.0), dt)
         self.recorder = recorder
         self.plant = None
+        self.perception = None             # a task's parts (parts.py); a task that has them sets them
+        self.controller = None
+        self.context = None                # what the task tells a law (parts.ControlContext)
+        self.measurement = None            # the latest from perception
+        self.observers: list = [find_class(spec, "run.observers", sc.source)() for spec in sc.run.observers]
         self.organ: MovingOrgan | None = None
         self.flashers: list = []
         self.last_command = None           # what the controller returned at the last control step
@@ -123,7 +132,14 @@ class Loop:
     def t(self) -> float:
         return self.n * self.dt
 
+    def attach(self, observer) -> None:
+        """Add an observer (parts.py) to the run; its start(sim) is called at the first step."""
+        self.observers.append(observer)
+
     def close(self) -> None:
+        for observer in self.observers:
+            if hasattr(observer, "close"):
+                observer.close()
         self.scene.close()
 
     def render(self, wMc: np.ndarray) -> np.ndarray:
@@ -190,12 +206,15 @@ class Loop:
         return {}
 
     def process(self, frame: Frame) -> None:
-        """Vision on a delivered frame: update the measurement the controller reads."""
-        raise NotImplementedError
+        """Vision on a delivered frame: the perception's measurement, which the controller reads
+        (and learns from, if it has measure())."""
+        self.measurement = self.perception.perceive(frame)
+        if hasattr(self.controller, "measure"):
+            self.controller.measure(self.measurement)
 
     def command(self) -> np.ndarray | None:
         """The plant's command from the latest measurement and the encoders; None: hold still."""
-        raise NotImplementedError
+        return self.controller.command(self.t, self.measurement, self.plant.encoders())
 
     def task_metrics(self) -> dict:
         raise NotImplementedError
@@ -217,12 +236,15 @@ class Loop:
             flasher.expose(self.t, self.t + self.exposure_s)
         truth = self.prepare_exposure(wMc)
         truth["wMc"] = wMc
-        self.acquisition.expose(self.n, self.render(wMc), self.plant.encoders(), truth)
+        self.acquisition.expose(self.n, self.t, self.render(wMc), self.plant.encoders(), truth)
 
     def _deliver(self, frame: Frame) -> None:
-        self.history.frame_t.append(frame.step * self.dt)
+        self.history.frame_t.append(frame.t)
         self.history.wMc.append(frame.truth["wMc"])
         self.process(frame)
+        for observer in self.observers:
+            if hasattr(observer, "frame"):
+                observer.frame(self, frame, self.measurement)
 
     def _control(self) -> None:
         command = self.command()
@@ -238,6 +260,10 @@ class Loop:
 
     def step(self) -> None:
         """Advance one physics step (see the module docstring)."""
+        if self.n == 0:
+            for observer in self.observers:
+                if hasattr(observer, "start"):
+                    observer.start(self)
         if self.organ is not None and self.organ.motion is not None:
             self.organ.update(self.organ_body, self.t)
         self._actuate()
@@ -255,6 +281,9 @@ class Loop:
             self.history.q.append(self.plant.encoders())
             if self.recorder is not None:
                 self.recorder.state(self)
+            for observer in self.observers:
+                if hasattr(observer, "state"):
+                    observer.state(self)
 
     def run(self, duration: float | None = None, progress=None) -> dict:
         """Step for duration seconds (the scenario's by default); returns the metrics."""
@@ -262,11 +291,17 @@ class Loop:
         return self.metrics(run_steps(self.step, n_steps, progress))
 
     def metrics(self, wall_time_s: float) -> dict:
-        """The task's metrics (sections.TASKS[task].metrics), None where undefined."""
+        """The task's metrics (its Task.metrics), None where undefined."""
         sim_time = self.t
-        out = {"fulcrum_error_max_m": getattr(self.plant, "fulcrum_max", None),
-               "rejected_commands": self.rejected_commands, "frames": len(self.history.frame_t),
-               "sim_time_s": sim_time, "wall_time_s": wall_time_s,
-               "realtime_factor": sim_time / wall_time_s if wall_time_s > 0 else None}
+        common = {"fulcrum_error_max_m": getattr(self.plant, "fulcrum_max", None),
+                  "rejected_commands": self.rejected_commands, "frames": len(self.history.frame_t),
+                  "sim_time_s": sim_time, "wall_time_s": wall_time_s,
+                  "realtime_factor": sim_time / wall_time_s if wall_time_s > 0 else None}
+        names = self.scenario.metrics
+        out = {k: v for k, v in common.items() if k in names}   # those the task reports
         out.update(self.task_metrics())
-        return finite_or_none({k: out.get(k) for k in TASKS[self.scenario.task].metrics})
+        for observer in self.observers:   # metrics of their own, declared in their METRICS
+            if hasattr(observer, "metrics"):
+                names += tuple(n for n in getattr(observer, "METRICS", ()) if n not in names)
+                out.update(observer.metrics(self))
+        return reported(out, names)

@@ -1,4 +1,6 @@
-"""Tasks: what a scenario's world holds, what its camera sees, and how it is controlled.
+"""Tasks: what a scenario's world holds, what its camera sees, and how it is controlled; one
+module each, registering a sections.Task as TASK (or several as TASKS): its tables, metrics,
+cross-key rules, simulation and recorder. A new module here with a TASK is a new task.
 
 centering: the laparoscope centres a fixed laser spot (eye-in-hand).
 krupa: Krupa's laser-pointing instrument is retrieved and positioned (eye-to-hand).
@@ -10,40 +12,34 @@ visp_four_points, discrete_delay: a free camera servoes on points, in closed for
 berry: a free camera moves around an unknown object, keeping it centred at constant size.
 endoscope: a cable-driven flexible endoscope keeps a patch of the breathing liver centred (repetitive control).
 """
-from surgisim.scenario import Scenario
-from surgisim.tasks.alignment import Alignment
-from surgisim.tasks.berry import Berry
-from surgisim.tasks.breathing import Breathing
-from surgisim.tasks.centering import Centering
-from surgisim.tasks.endoscope import Endoscope
-from surgisim.tasks.free_points import DiscreteDelay, VispFourPoints
-from surgisim.tasks.heart import HeartTracking
-from surgisim.tasks.krupa import Krupa
-from surgisim.tasks.uncalibrated import UncalibratedReach
+import importlib
+import pkgutil
 
-from surgisim.viz.alignment import AlignmentRecorder
-from surgisim.viz.berry import BerryRecorder
-from surgisim.viz.breathing import BreathingRecorder
-from surgisim.viz.centering import CenteringRecorder
-from surgisim.viz.endoscope import EndoscopeRecorder
-from surgisim.viz.free_camera import FreeCameraRecorder
-from surgisim.viz.heart import HeartRecorder
-from surgisim.viz.krupa import KrupaRecorder
-from surgisim.viz.recording import Recording
-
-TASKS = {"centering": (Centering, CenteringRecorder), "krupa": (Krupa, KrupaRecorder),
-         "uncalibrated": (UncalibratedReach, CenteringRecorder), "alignment": (Alignment, AlignmentRecorder),
-         "breathing": (Breathing, BreathingRecorder), "heart": (HeartTracking, HeartRecorder),
-         "visp_four_points": (VispFourPoints, FreeCameraRecorder), "discrete_delay": (DiscreteDelay, FreeCameraRecorder),
-         "berry": (Berry, BerryRecorder), "endoscope": (Endoscope, EndoscopeRecorder)}
+from surgisim.sections import Task
 
 
-def make_simulation(scenario: Scenario, recorder=None):
-    """The simulation of the scenario's task (a runner.Loop)."""
-    return TASKS[scenario.task][0](scenario, recorder=recorder)
+def _registered() -> dict[str, Task]:
+    tasks = {}
+    for info in sorted(pkgutil.iter_modules(__path__), key=lambda i: i.name):
+        module = importlib.import_module(f"{__name__}.{info.name}")
+        for task in getattr(module, "TASKS", ()) + ((module.TASK,) if hasattr(module, "TASK") else ()):
+            if task.name in tasks:
+                raise ValueError(f"task {task.name!r} registered twice ({module.__name__})")
+            tasks[task.name] = task
+    return tasks
 
 
-def make_recorder(scenario: Scenario, path) -> Recording:
-    """The task's Rerun recorder, writing to path."""
+#: Every task by name.
+TASKS = _registered()
+
+
+def make_simulation(scenario, recorder=None):
+    """The simulation of the scenario's task (a runner.Loop, or a closed-form task)."""
+    return TASKS[scenario.task].simulation(scenario, recorder=recorder)
+
+
+def make_recorder(scenario, path):
+    """The task's Rerun recorder (viz/), writing to path; Rerun is imported only here."""
+    module, _, name = TASKS[scenario.task].recorder.partition(":")
     run = scenario.sections.get("run")
-    return TASKS[scenario.task][1](path, run.record_image_hz if run else 25.0)
+    return getattr(importlib.import_module(module), name)(path, run.record_image_hz if run else 25.0)

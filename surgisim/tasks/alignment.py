@@ -12,17 +12,52 @@ Jacobian from test moves and Broyden updates: no camera or robot model.
 Metrics evaluate each stage's goal on the true projections (ground truth): its error when the
 stage ended, the maintained alignments' worst error while it ran, and the last stage's at the end.
 """
+from dataclasses import dataclass
+
 import cv2
 import numpy as np
 
+from surgisim import metrics
 from surgisim.camera.acquisition import Frame
+from surgisim.checks import check_fixed_camera, check_loop
 from surgisim.control.uncalibrated_servo import UncalibratedServo, params_from_section, starting_jacobian
 from surgisim.errors import ScenarioError
+from surgisim.fields import integer, num, vector
 from surgisim.runner import Loop
+from surgisim.sections import ColourVision, FixedCamera, Instrument, Phantom, Run, Task
 from surgisim.specification import TaskPrimitive, evaluate
 from surgisim.tasks.krupa import SHAFT_RADIUS, look_at
+from surgisim.tasks.uncalibrated import UncalibratedController, check_uncalibrated
 from surgisim.vision.colour import colour_marker, find_marker
 from surgisim.world.lights import Marker, add_patch, billboard
+
+# --- the scenario's tables, cross-key rules and metrics ------------------------------------
+FEATURES = ("marker", "landmark_a", "landmark_b")
+
+
+@dataclass(frozen=True)
+class Marks:
+    """The alignment task's features: two painted landmarks dropped onto the organ below world
+    (x, y) (m), and the coloured marker at the instrument's tip."""
+
+    landmark_a_m: tuple = vector([0.0, 0.01], n=2)
+    landmark_b_m: tuple = vector([0.02, -0.01], n=2)
+    landmark_radius_m: float = num(0.0015, lo=0.0, lo_open=True)
+    marker_radius_m: float = num(0.0015, lo=0.0, lo_open=True)
+
+
+@dataclass(frozen=True)
+class MarkVision(ColourVision):
+    """The alignment task's marks, each by its OpenCV hue (0-179)."""
+
+    marker_hue: int = integer(60, lo=0, hi=179)          # green
+    landmark_a_hue: int = integer(120, lo=0, hi=179)     # blue
+    landmark_b_hue: int = integer(90, lo=0, hi=179)      # cyan
+
+
+#: The metrics a run reports (the names [expect] may use), in print order.
+METRICS = ("stage_errors_px", "max_stage_error_px", "final_error_px", "maintained_error_max_px", "stage_done_s", "final_stage",
+           "identification_time_s", "broyden_updates", "landmark_held_frames") + metrics.COMMON
 
 INPUTS = (0, 1)   # trocar_pitch, trocar_yaw
 MARKER_RGBA = (0.1, 0.9, 0.1, 1.0)
@@ -130,3 +165,9 @@ class Alignment(Loop):
                 "identification_time_s": ctl.identification_time,
                 "broyden_updates": ctl.updates, "landmark_held_frames": self.landmark_held_frames,
                 "features_lost_frames": lost}
+
+
+TASK = Task("alignment", {"instrument": Instrument, "camera": FixedCamera, "phantom": Phantom, "marks": Marks,
+                        "vision": MarkVision, "controller": UncalibratedController, "run": Run}, METRICS, Alignment,
+            "surgisim.viz.alignment:AlignmentRecorder", checks=(check_loop, check_fixed_camera, check_uncalibrated),
+            sequence=FEATURES, sequence_inputs=2)

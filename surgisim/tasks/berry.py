@@ -38,15 +38,112 @@ import numpy as np
 
 from surgisim.camera.acquisition import Frame
 from surgisim.camera.model import Intrinsics
+from surgisim.checks import check_lens
 from surgisim.control.hybrid_task import null_space_velocity, velocity_tracking_cost
 from surgisim.errors import ScenarioError, loading
 from surgisim.features.bounding_box import BoundingBox, bounding_box_from_mask
-from surgisim.fields import resolve
+from surgisim.fields import choice, integer, names, num, resolve, vector
 from surgisim.linalg import homogeneous, rpy_matrix
 from surgisim.plants.free_camera import FreeCamera
 from surgisim.runner import Loop
+from surgisim.sections import BarePhantom, Camera, Task
 from surgisim.tasks.krupa import look_at
 from surgisim.world.scene import Scene, pb
+
+
+# --- the scenario's tables, cross-key rules and metrics ------------------------------------
+@dataclass(frozen=True)
+class UnknownObject:
+    """Berry's unknown object (tasks/berry.py): an ellipsoid, axes along the world's, resting on
+    the organ below position_m = [x, y] (world, m) with its lowest point sink_m into the tissue;
+    rgb its colour (0-1 each)."""
+
+    position_m: tuple = vector([0.0, 0.0], n=2)
+    semi_axes_m: tuple = vector([0.012, 0.009, 0.007], n=3, lo=1e-4)
+    rgb: tuple = vector([0.15, 0.3, 0.85], n=3, lo=0.0, hi=1.0)
+    sink_m: float = num(0.001, lo=0.0)
+
+
+@dataclass(frozen=True)
+class CameraStart:
+    """A free camera's start pose: at eye_m looking at target_m (world, m; world -y at the image
+    bottom)."""
+
+    eye_m: tuple = vector([0.004, -0.01, 0.125], n=3)
+    target_m: tuple = vector([0.0, 0.004, 0.04], n=3)
+
+
+@dataclass(frozen=True)
+class Navigation:
+    """Berry's secondary task: travel at velocity_mps = [Vx, Vy] along the camera's x and y axes
+    from start_s on; the projection axis Delta "orthogonal" to that direction in the image (Berry)
+    or "parallel" to it."""
+
+    velocity_mps: tuple = vector([-0.007, 0.0], n=2)
+    start_s: float = num(3.0, lo=0.0)
+    axis: str = choice("orthogonal", "orthogonal", "parallel")
+
+
+@dataclass(frozen=True)
+class BerryController:
+    """Berry's hybrid law (eq. 14): gain lambda (1/s), gamma (weight of the secondary task; 2 moves
+    the camera at the navigation velocity), the depth estimate z* (m) of the interaction matrix at
+    equilibrium, and L* as the object's desired length on Delta (px)."""
+
+    gain: float = num(3.0, lo=0.0, lo_open=True)
+    gamma: float = num(2.0, lo=0.0)
+    z_estimate_m: float = num(0.065, lo=0.0, lo_open=True)
+    desired_size_px: float = num(72.0, lo=0.0, lo_open=True)
+
+
+@dataclass(frozen=True)
+class HsvRange:
+    """Colour segmentation: pixels within [hsv_low, hsv_high] (OpenCV's H 0-179, S and V 0-255),
+    the largest 8-connected region, at least min_area_px."""
+
+    hsv_low: tuple = vector([100.0, 100.0, 40.0], n=3, lo=0.0, hi=255.0)
+    hsv_high: tuple = vector([130.0, 255.0, 255.0], n=3, lo=0.0, hi=255.0)
+    min_area_px: int = integer(30, lo=1)
+
+
+@dataclass(frozen=True)
+class FrameRun:
+    """A run stepped once per camera frame (no separate physics step)."""
+
+    duration_s: float = num(10.0, lo=0.0, lo_open=True)
+    seed: int = integer(0, lo=0)
+    record_image_hz: float = num(25.0, lo=0.0, lo_open=True)
+    observers: tuple = names([])   # as [run] observers of the other tasks (sections.Run)
+
+
+def check_berry(where: str, s) -> None:
+    """The berry task (a free camera stepped once per frame): latency in whole frames, a lens and
+    principal point that make sense, a travel direction, a colour range, a start pose. (A run
+    that ends before navigation.start_s is a positioning run; its travel metrics are None.)"""
+    c, nav, vision = s.camera, s.navigation, s.vision
+    frames = c.latency_s * c.rate_hz
+    if abs(frames - round(frames)) > 1e-6:
+        raise ScenarioError(f"{where}: camera.latency_s: expected a whole number of camera periods "
+                            f"({1.0 / c.rate_hz:g} s), got {c.latency_s:g}")
+    check_lens(where, c)
+    if not any(nav.velocity_mps):
+        raise ScenarioError(f"{where}: navigation.velocity_mps: expected a non-zero [Vx, Vy] (it sets the "
+                            f"direction of travel and the axis Delta), got {list(nav.velocity_mps)}")
+    if vision.hsv_high[0] > 179 or any(lo > hi for lo, hi in zip(vision.hsv_low, vision.hsv_high)):
+        raise ScenarioError(f"{where}: vision.hsv_high: expected [H <= 179, S, V] each >= vision.hsv_low "
+                            f"{list(vision.hsv_low)}, got {list(vision.hsv_high)}")
+    if not s.controller.desired_size_px < min(c.width, c.height):
+        raise ScenarioError(f"{where}: controller.desired_size_px: expected less than the image's smaller side "
+                            f"({min(c.width, c.height)} px), got {s.controller.desired_size_px:g}")
+    view = np.subtract(s.start.target_m, s.start.eye_m)
+    if np.linalg.norm(np.cross(view, [0.0, 1.0, 0.0])) < 1e-6:
+        raise ScenarioError(f"{where}: start.target_m: expected a point away from start.eye_m, not straight "
+                            f"along the world y axis, got {list(s.start.target_m)}")
+
+
+#: Berry's navigation around an unknown object (a free camera, rendered; no holder).
+METRICS = ("centre_error_max_px", "size_error_max_ratio", "centre_error_final_px", "travel_angle_deg",
+           "distance_variation_ratio", "features_lost_frames", "frames", "sim_time_s", "wall_time_s", "realtime_factor")
 
 MESH_LATITUDES, MESH_LONGITUDES = 32, 64
 
@@ -275,3 +372,8 @@ class Berry(Loop):
                            travel_angle_deg=math.degrees(math.acos(min(1.0, cos_angle))),
                            distance_variation_ratio=float(np.ptp(distance) / distance.mean()))
         return out
+
+
+TASK = Task("berry", {"phantom": BarePhantom, "object": UnknownObject, "camera": Camera, "start": CameraStart,
+                    "navigation": Navigation, "controller": BerryController, "vision": HsvRange, "run": FrameRun},
+            METRICS, Berry, "surgisim.viz.berry:BerryRecorder", checks=(check_berry,))

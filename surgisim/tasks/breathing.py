@@ -17,19 +17,68 @@ periods): the mark's true pixel against the goal (residual), its pixel seen from
 frame, across the line of sight at the mark's depth), and the predictor's estimate of the
 disturbance at its horizon against the true one.
 """
+from dataclasses import dataclass
+
 import cv2
 import numpy as np
 
 from surgisim import metrics as m
 from surgisim.camera.acquisition import Frame
 from surgisim.camera.model import Intrinsics
+from surgisim.checks import check_loop
 from surgisim.control.compensation import CompensationParams, Compensator
+from surgisim.errors import ScenarioError
 from surgisim.features.point import interaction_pixel
+from surgisim.fields import choice, num, vector
 from surgisim.prediction.harmonic import HarmonicPredictor
 from surgisim.prediction.make import make_predictor
 from surgisim.runner import Loop
+from surgisim.sections import Camera, OrganMotion, Phantom, Robot, Run, TargetMark, TargetVision, Task, Timing
 from surgisim.vision.colour import colour_marker, find_marker
 from surgisim.world.motion import rhythms
+
+
+# --- the scenario's tables, cross-key rules and metrics ------------------------------------
+@dataclass(frozen=True)
+class CompensationController(Timing):
+    """Disturbance rejection (control/compensation.py): "feedback" or "predictive" (feedback plus
+    the predicted disturbance), with the predictor "harmonic" (prediction/harmonic.py),
+    "repetitive" (one period back) or "last_sample" (none). breathing_hz and heart_hz are the
+    nominal rates the trackers start from and the repetitive predictor's period uses (0: that
+    component is not modelled). The Jacobian is the calibrated model's at the start (the
+    intrinsics and the depth estimate depth_m, both possibly wrong), towards desired_px; its lead
+    is compute_delay_s plus the drives' lag it believes (time_constant_s, which also smooths the
+    fed-forward rate)."""
+
+    mode: str = choice("predictive", "feedback", "predictive")
+    predictor: str = choice("harmonic", "harmonic", "repetitive", "last_sample")
+    gain: float = num(3.0, lo=0.0, lo_open=True)
+    breathing_hz: float = num(0.25, lo=0.0)
+    heart_hz: float = num(0.0, lo=0.0)
+    depth_m: float = num(0.07, lo=0.0, lo_open=True)
+    desired_px: tuple = vector([], n=2)                  # empty: the image centre
+    intrinsics: tuple = vector([], n=4)                  # calibration [fx, fy, cx, cy]; empty: the true camera's
+    time_constant_s: float = num(0.0, lo=0.0)            # the drives' lag the controller believes, s
+
+
+def check_breathing(where: str, s) -> None:
+    """The breathing task: a breathing organ, and nominal rates its predictor can start from."""
+    ctl = s.controller
+    if s.motion.breathing_hz <= 0:
+        raise ScenarioError(f"{where}: motion.breathing_hz: expected a breathing rate > 0 (the task's settling "
+                            f"time and metrics count breathing periods), got {s.motion.breathing_hz:g}")
+    if ctl.breathing_hz <= 0 and ctl.heart_hz <= 0:
+        raise ScenarioError(f"{where}: controller.breathing_hz: expected a nominal rate > 0 for the predictor "
+                            f"(or controller.heart_hz), got {ctl.breathing_hz:g}")
+    if ctl.breathing_hz > 0 and 0 < ctl.heart_hz <= ctl.breathing_hz:
+        raise ScenarioError(f"{where}: controller.heart_hz: expected a rate above controller.breathing_hz "
+                            f"({ctl.breathing_hz:g} Hz), got {ctl.heart_hz:g}")
+
+
+#: Physiological-motion rejection (after the settling time settle_s, ground truth).
+METRICS = ("mode", "predictor", "rms_disturbance_px", "rms_residual_px", "residual_ratio", "residual_ratio_whole",
+           "residual_offset_px", "rms_disturbance_mm", "rms_residual_mm", "residual_ratio_mm", "prediction_rms_px",
+           "prediction_rms_mm", "freq_error_ratio", "time_unlocked_s", "settle_s") + m.COMMON
 
 INPUTS = [0, 1]   # trocar_pitch, trocar_yaw
 SETTLE_PERIODS = 3
@@ -136,3 +185,8 @@ class Breathing(Loop):
             ti, hz = np.array(rates).T
             out["freq_error_ratio"] = float(np.median(np.abs(hz / rhythms(self.organ.motion, ti).breathing_hz - 1)))
         return out
+
+
+TASK = Task("breathing", {"robot": Robot, "camera": Camera, "phantom": Phantom, "motion": OrganMotion,
+                        "target": TargetMark, "vision": TargetVision, "controller": CompensationController, "run": Run},
+            METRICS, Breathing, "surgisim.viz.breathing:BreathingRecorder", checks=(check_loop, check_breathing))

@@ -1,18 +1,55 @@
 """Centering: a fulcrum-constrained laparoscope centres a fixed laser spot (eye-in-hand).
 
-The camera rides on the holder; a laser fixed in space marks the organ; the spot detector
-(vision/spots.py) gives the measured pixel; point IBVS (control/ibvs.py) drives the holder.
+The camera rides on the holder (plants/fulcrum.py); a laser fixed in space marks the organ; the
+perception (vision/spots.py SpotPerception) gives the measured pixel "spot"; the law of
+[controller] law (point IBVS, control/ibvs.py, by default; parts.py) drives the holder.
 Metrics come from the true spot projected by the true camera (ground truth).
 """
+from dataclasses import dataclass
+
 import numpy as np
 
 from surgisim import metrics as m
 from surgisim.camera.acquisition import Frame
 from surgisim.camera.model import Intrinsics
-from surgisim.parts import ControlContext, Measurement, law_class, law_params
+from surgisim.checks import check_loop
+from surgisim.fields import choice, integer, num, vector
+from surgisim.parts import ControlContext, law_class, law_params
 from surgisim.runner import Loop
-from surgisim.vision.spots import SpotDetectorParams, detect_spot
+from surgisim.sections import Camera, Phantom, Robot, Run, Task, Timing
+from surgisim.vision.spots import SpotDetectorParams, SpotPerception
 from surgisim.world.lights import LaserPointer
+
+
+# --- the scenario's tables, cross-key rules and metrics ------------------------------------
+@dataclass(frozen=True)
+class Laser:
+    origin_m: tuple = vector([0.06, 0.04, 0.16], n=3)
+    aim_m: tuple = vector([0.0, 0.0, 0.03], n=3)
+    spot_radius_m: float = num(0.0012, lo=0.0, lo_open=True)
+
+
+@dataclass(frozen=True)
+class Vision:
+    threshold: int = integer(200, lo=1, hi=254)
+    min_area_px: int = integer(6, lo=1)
+    max_area_px: int = integer(2000, lo=1)
+    max_elongation: float = num(2.0, lo=1.0)
+
+
+@dataclass(frozen=True)
+class Controller(Timing):
+    """The law (parts.py: "package.module:Class", the bundled point IBVS by default; its own keys
+    join this table), the spot's goal and the calibration the law is given."""
+
+    law: str = choice("surgisim.control.ibvs:PointIBVS")
+    desired_px: tuple = vector([], n=2)  # empty: the image centre (cx, cy) of the calibration
+    intrinsics: tuple = vector([], n=4)  # calibration [fx, fy, cx, cy]; empty: the true camera's
+
+
+#: The metrics a run reports (the names [expect] may use), in print order.
+METRICS = ("initial_error_px", "final_error_px", "final_measured_error_px", "settling_time_s",
+           "max_overshoot_ratio", "detection_error_max_px") + m.COMMON
 
 
 class Centering(Loop):
@@ -21,10 +58,9 @@ class Centering(Loop):
         self.load_holder_world("robot", scenario.robot.camera_frame, "robot.camera_frame")
         sc = scenario
         self.laser = LaserPointer(self.scene, sc.laser.origin_m, sc.laser.aim_m, sc.laser.spot_radius_m)
+        v = sc.vision
+        self.perception = SpotPerception(SpotDetectorParams(v.threshold, v.min_area_px, v.max_area_px, v.max_elongation))
         self.controller = self.make_controller()
-        self.detector = SpotDetectorParams(sc.vision.threshold, sc.vision.min_area_px, sc.vision.max_area_px,
-                                           sc.vision.max_elongation)
-        self.measurement: Measurement | None = None
         self.measured_px: list = []   # per processed frame: (u, v), or nan when lost
         self.true_px: list = []       # per processed frame: (u, v), or nan when out of view (truth)
         if recorder is not None:
@@ -38,8 +74,8 @@ class Centering(Loop):
         calibration = Intrinsics(*ctl.intrinsics, c.width, c.height) if ctl.intrinsics else self.intrinsics
         self.desired_px = np.array(ctl.desired_px or (calibration.cx, calibration.cy))
         law = law_class(ctl.law, "controller.law", sc.source)
-        context = ControlContext(1.0 / ctl.rate_hz, self.plant.holder, calibration, {"spot": self.desired_px})
-        return law(law_params(law, ctl), context)
+        self.context = ControlContext(1.0 / ctl.rate_hz, self.plant.holder, calibration, {"spot": self.desired_px})
+        return law(law_params(law, ctl), self.context)
 
     def true_spot_px(self, wMc: np.ndarray) -> np.ndarray:
         """Projection of the true spot by the true camera; nan when absent or out of view."""
@@ -50,16 +86,12 @@ class Centering(Loop):
         return {"spot_px": self.true_spot_px(wMc)}
 
     def process(self, frame: Frame) -> None:
-        det = detect_spot(frame.image, self.detector)
-        spot = det.spot.uv if det.spot is not None else None
-        self.measurement = Measurement(frame.step * self.dt, frame.encoders, {"spot": spot}, det)
+        super().process(frame)
+        spot = self.measurement.get("spot")
         self.measured_px.append(spot if spot is not None else np.full(2, np.nan))
         self.true_px.append(frame.truth["spot_px"])
         if self.recorder is not None:
-            self.recorder.frame(self, frame, det)
-
-    def command(self) -> np.ndarray | None:
-        return self.controller.command(self.t, self.measurement, self.plant.encoders())
+            self.recorder.frame(self, frame, self.measurement.detail)
 
     def task_metrics(self) -> dict:
         if not self.true_px:
@@ -80,3 +112,8 @@ class Centering(Loop):
             "detection_error_max_px": float(detection_error.max()) if len(detection_error) else None,
             "features_lost_frames": int((~found).sum()),
         }
+
+
+TASK = Task("centering", {"robot": Robot, "camera": Camera, "phantom": Phantom, "laser": Laser, "vision": Vision,
+                        "controller": Controller, "run": Run}, METRICS, Centering,
+            "surgisim.viz.centering:CenteringRecorder", checks=(check_loop,))

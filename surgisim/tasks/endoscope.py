@@ -26,18 +26,126 @@ per motor radian, the transmission without backlash (bending_per_motor); the cha
 against the exact arc's at the end.
 """
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from surgisim import metrics as m
 from surgisim.camera.acquisition import Frame
+from surgisim.checks import check_lens, whole_steps
 from surgisim.control.endoscope_servo import EndoscopeServo, ServoParams
 from surgisim.errors import ScenarioError, loading
+from surgisim.fields import choice, integer, num, path, vector
 from surgisim.kinematics.continuum import arc_pose, polar
 from surgisim.kinematics.transmission import backlash_deg, bending_per_motor
 from surgisim.linalg import homogeneous, rpy_matrix
 from surgisim.plants.endoscope import CableEndoscope
 from surgisim.runner import Loop
+from surgisim.sections import BarePhantom, Camera, OrganMotion, Run, Task, Timing
 from surgisim.vision.tracking import PatchParams, PatchTracker
+
+
+# --- the scenario's tables, cross-key rules and metrics ------------------------------------
+@dataclass(frozen=True)
+class FlexibleScope:
+    """The flexible endoscope (robots/flexible_endoscope.urdf): its base pose in the world (base z
+    the insertion direction), the insertion (m) and roll held, the motors' start positions (rad)."""
+
+    urdf: str = path("robots/flexible_endoscope.urdf")
+    base_xyz: tuple = vector([0.0, 0.0, 0.17], n=3)
+    base_rpy_deg: tuple = vector([180.0, 0.0, 0.0], n=3)
+    insertion_m: float = num(0.03, lo=0.0)
+    roll_deg: float = num(0.0)
+    motors0_rad: tuple = vector([0.0, 0.0], n=2)
+
+
+@dataclass(frozen=True)
+class CableSection:
+    """The cable transmission's truth (kinematics/transmission.py CableTransmission): cable and
+    pulley radii (m, m/rad), backlash and dead zone (motor rad), compliance (dimensionless)."""
+
+    cable_radius_m: float = num(0.0035, lo=0.0, lo_open=True)
+    pulley_radius_m: float = num(0.006, lo=0.0, lo_open=True)
+    backlash_rad: float = num(0.05, lo=0.0)
+    dead_zone_rad: float = num(0.0, lo=0.0)
+    compliance: float = num(0.0, lo=0.0)
+
+
+@dataclass(frozen=True)
+class PatchVision:
+    """Area-of-interest tracking (vision/tracking.py): template side and search margin (px), the
+    score below which the patch is lost, the template's centre (empty: the image centre)."""
+
+    template_px: int = integer(24, lo=4)
+    search_px: int = integer(12, lo=1)
+    min_score: float = num(0.6, lo=-1.0, hi=1.0)
+    patch_px: tuple = vector([], n=2)
+
+
+@dataclass(frozen=True)
+class EndoscopeController(Timing):
+    """control/endoscope_servo.py: the law (gain 1/s), the repetitive controller (gain k_r, odd Q
+    taps, lead, the nominal breathing rate it starts from, the periods it may estimate, s), the backlash
+    compensation and the backlash b it believes (motor rad), the identification moves (motor rad,
+    each stage settle_s)."""
+
+    mode: str = choice("repetitive", "repetitive", "proportional")
+    gain: float = num(4.0, lo=0.0, lo_open=True)
+    desired_px: tuple = vector([], n=2)
+    repetitive_gain: float = num(0.9, lo=0.0, hi=2.0)
+    q_taps: int = integer(7, lo=1)
+    lead_frames: int = integer(7, lo=0)            # the repetitive learning's phase advance, control periods
+    breathing_hz: float = num(0.3, lo=0.0, lo_open=True)
+    period_min_s: float = num(2.0, lo=0.0, lo_open=True)
+    period_max_s: float = num(6.0, lo=0.0, lo_open=True)
+    backlash_compensation: str = choice("on", "on", "off")
+    backlash_rad: float = num(0.05, lo=0.0)
+    identify_preload_rad: float = num(0.04, lo=0.0)
+    identify_step_rad: float = num(0.02, lo=0.0, lo_open=True)
+    identify_settle_s: float = num(0.32, lo=0.0, lo_open=True)
+
+
+def check_endoscope(where: str, s) -> None:
+    """The endoscope task: rates and delays in whole physics steps, control at the camera's rate,
+    the identification over (the organ still) before the breathing starts, a breathing to learn."""
+    c, ctl, mo, v, dt = s.camera, s.controller, s.motion, s.vision, s.run.physics_dt_s
+    for key, period in (("camera.rate_hz", 1.0 / c.rate_hz), ("camera.latency_s", c.latency_s),
+                        ("controller.compute_delay_s", ctl.compute_delay_s)):
+        whole_steps(where, key, period, dt)
+    check_lens(where, c)
+    if abs(ctl.rate_hz - c.rate_hz) > 1e-9:
+        raise ScenarioError(f"{where}: controller.rate_hz: expected camera.rate_hz ({c.rate_hz:g}: one command per "
+                            f"frame), got {ctl.rate_hz:g}")
+    if ctl.q_taps % 2 == 0:
+        raise ScenarioError(f"{where}: controller.q_taps: expected an odd number (a zero-phase filter), got {ctl.q_taps}")
+    if not ctl.period_min_s < 1.0 / ctl.breathing_hz < ctl.period_max_s:
+        raise ScenarioError(f"{where}: controller.breathing_hz: expected a period 1 / breathing_hz between "
+                            f"controller.period_min_s ({ctl.period_min_s:g} s) and period_max_s "
+                            f"({ctl.period_max_s:g} s), got {ctl.breathing_hz:g}")
+    if ctl.lead_frames + ctl.q_taps // 2 >= ctl.period_min_s * ctl.rate_hz:
+        raise ScenarioError(f"{where}: controller.lead_frames: expected lead_frames + q_taps // 2 < the shortest "
+                            f"period in frames ({ctl.period_min_s * ctl.rate_hz:g}), got {ctl.lead_frames}")
+    loop = c.latency_s + ctl.compute_delay_s + 1.0 / c.rate_hz
+    if ctl.identify_settle_s < loop:
+        raise ScenarioError(f"{where}: controller.identify_settle_s: expected at least camera.latency_s + "
+                            f"controller.compute_delay_s + a frame ({loop:g} s), got {ctl.identify_settle_s:g}")
+    identification = 5 * ctl.identify_settle_s
+    if mo.start_s < identification:
+        raise ScenarioError(f"{where}: motion.start_s: expected the organ still until the identification is over "
+                            f"(>= 5 x controller.identify_settle_s = {identification:g} s), got {mo.start_s:g}")
+    if not mo.breathing_hz > 0:
+        raise ScenarioError(f"{where}: motion.breathing_hz: expected a breathing rate > 0 (the disturbance to "
+                            f"reject), got {mo.breathing_hz:g}")
+    if v.template_px + 2 * v.search_px > min(c.width, c.height):
+        raise ScenarioError(f"{where}: vision.search_px: expected vision.template_px + 2 search_px <= the image's "
+                            f"smaller side ({min(c.width, c.height)} px), got {v.search_px}")
+
+
+#: The flexible endoscope on the breathing liver (tasks/endoscope.py; per-period values are lists).
+METRICS = ("mode", "backlash_compensation", "rms_disturbance_px", "rms_residual_px", "residual_ratio", "residual_ratio_whole",
+           "rms_residual_per_period_px", "residual_ratio_per_period", "periods_to_converge", "estimated_period_s",
+           "jacobian_relative_error", "tip_arc_error_m", "backlash_deg", "final_stage", "features_lost_frames",
+           "frames", "sim_time_s", "wall_time_s", "realtime_factor")
 
 SETTLE_PERIODS = 3       # breathing periods the repetitive controller learns before the overall residual
 CONVERGED_RATIO = 0.15   # periods_to_converge: the first period from which every one stays at or below this ratio
@@ -173,3 +281,9 @@ class Endoscope(Loop):
                 out["rms_disturbance_px"] = m.rms(disturbance[after] - disturbance[after].mean(axis=0))
                 out["residual_ratio"] = out["rms_residual_px"] / out["rms_disturbance_px"]
         return out
+
+
+TASK = Task("endoscope", {"endoscope": FlexibleScope, "transmission": CableSection, "camera": Camera,
+                        "phantom": BarePhantom, "motion": OrganMotion, "vision": PatchVision,
+                        "controller": EndoscopeController, "run": Run}, METRICS, Endoscope,
+            "surgisim.viz.endoscope:EndoscopeRecorder", checks=(check_endoscope,))

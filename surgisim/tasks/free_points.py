@@ -17,16 +17,103 @@ laws against their published numbers, the way ViSP's simulations do, and say so.
 """
 import math
 import time
+from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
 
 from surgisim.control.free_camera import PointsServoResult, servo_points
 from surgisim.control.gains import AdaptiveGain, ConstantGain, SpeedCappedGain
+from surgisim.errors import ScenarioError
+from surgisim.fields import integer, num, rows, vector
 from surgisim.metrics import max_overshoot_ratio
-from surgisim.runner import finite_or_none
+from surgisim.runner import reported
 from surgisim.scenario import Scenario
-from surgisim.sections import TASKS
+from surgisim.sections import Task
+
+# --- the scenario's tables, cross-key rules and metrics ------------------------------------
+SQUARE_M = [[-0.1, -0.1, 0.0], [0.1, -0.1, 0.0], [0.1, 0.1, 0.0], [-0.1, 0.1, 0.0]]
+
+
+@dataclass(frozen=True)
+class PointTarget:
+    """The points a free camera servoes on, in the object frame (m); ViSP's tutorial square."""
+
+    points_m: tuple = rows(SQUARE_M, width=3)
+
+
+@dataclass(frozen=True)
+class ObjectPose:
+    """The object's pose in the camera frame, cMo: translation (m) and theta-u rotation vector
+    (degrees), as ViSP's vpHomogeneousMatrix(tx, ty, tz, tux, tuy, tuz)."""
+
+    xyz_m: tuple = vector([0.0, 0.0, 0.75], n=3)
+    thetau_deg: tuple = vector([0.0, 0.0, 0.0], n=3)
+
+
+@dataclass(frozen=True)
+class GainSchedules:
+    """Closed-form point IBVS of a free camera (control/free_camera.py) under three gains: constant,
+    ViSP's adaptive [lambda(0), lambda(inf), slope at 0], and the best of the speed-capped gains
+    (control/gains.py SpeedCappedGain) with the caps the adaptive run reaches, over the candidate
+    best_gain_max values (1/s; each at most 1 / period_s, past which the discrete error would
+    change sign every step)."""
+
+    period_s: float = num(0.04, lo=0.0, lo_open=True)
+    stop_sse: float = num(1e-4, lo=0.0, lo_open=True)
+    max_iterations: int = integer(2000, lo=1)
+    constant_gain: float = num(0.5, lo=0.0, lo_open=True)
+    adaptive_gain: tuple = vector([4.0, 0.4, 30.0], n=3, lo=0.0)
+    best_gain_max: tuple = vector([1.0, 2.0, 4.0, 6.0, 8.0, 12.0, 16.0, 20.0, 25.0], lo=0.0)
+
+
+@dataclass(frozen=True)
+class DelayLoop:
+    """Seed 004's discrete-time 2D loop (section 3.1.3): points IBVS with L computed beforehand at
+    the goal, commands acting delay_frames sampling periods late; gain is the per-frame gain
+    k = lambda period_s (dimensionless). The stability search runs limit_frames frames per trial
+    from a start 1000 times closer to the goal (the linear regime)."""
+
+    period_s: float = num(0.04, lo=0.0, lo_open=True)
+    delay_frames: int = integer(1, lo=0, hi=20)
+    gain: float = num(0.34, lo=0.0, lo_open=True)
+    frames: int = integer(60, lo=2)
+    limit_frames: int = integer(300, lo=20)
+
+
+def check_points(where: str, s) -> None:
+    """A free camera's point target: enough points, in front of the camera at the start and goal."""
+    points = np.array(s.target.points_m)
+    if len(points) < 3 or np.linalg.matrix_rank(points[1:] - points[0]) < 2:
+        raise ScenarioError(f"{where}: target.points_m: expected at least 3 points not on one line, "
+                            f"got {[list(p) for p in s.target.points_m]}")
+    for key in ("start", "goal"):
+        pose = s.sections[key]
+        cP = points @ pin.exp3(np.radians(pose.thetau_deg)).T + pose.xyz_m
+        if np.any(cP[:, 2] <= 0):
+            raise ScenarioError(f"{where}: {key}.xyz_m: expected a pose with every target point in front of the "
+                                f"camera (z > 0), got xyz_m {list(pose.xyz_m)}, thetau_deg {list(pose.thetau_deg)}")
+
+
+def check_gains(where: str, s) -> None:
+    servo = s.servo
+    if not servo.best_gain_max:
+        raise ScenarioError(f"{where}: servo.best_gain_max: expected at least one candidate gain, got []")
+    too_high = [g for g in servo.best_gain_max if g * servo.period_s > 1.0]
+    if too_high:
+        raise ScenarioError(f"{where}: servo.best_gain_max: expected gains <= 1 / servo.period_s "
+                            f"({1.0 / servo.period_s:g} 1/s), got {too_high[0]:g}")
+    l0, linf, _ = servo.adaptive_gain
+    if l0 < linf:
+        raise ScenarioError(f"{where}: servo.adaptive_gain: expected [lambda(0), lambda(inf), slope] with "
+                            f"lambda(0) >= lambda(inf), got {list(servo.adaptive_gain)}")
+
+
+#: Closed-form free-camera tasks (no rendering, no holder).
+VISP_FOUR_POINTS = ("iterations_constant", "iterations_adaptive", "iterations_best", "best_gain_max",
+                    "peak_speed_mps", "peak_rate_radps", "best_peak_speed_mps", "best_peak_rate_radps", "wall_time_s")
+DISCRETE_DELAY = ("gain", "delay_frames", "overshoot_ratio", "settling_frames", "pole_radius", "pole_radius_analytic",
+                  "stability_limit", "stability_limit_analytic", "stability_limit_error", "wall_time_s")
 
 SETTLE_FRACTION = 0.02
 
@@ -68,7 +155,7 @@ class _FreePointsTask:
         out["wall_time_s"] = time.perf_counter() - start
         if self.recorder is not None:
             self.recorder.log(self)
-        return finite_or_none({k: out.get(k) for k in TASKS[self.scenario.task].metrics})
+        return reported(out, self.scenario.metrics)
 
     def close(self) -> None:
         pass
@@ -143,3 +230,10 @@ class DiscreteDelay(_FreePointsTask):
                 "pole_radius": math.exp(-decay), "pole_radius_analytic": delay_pole_radius(k, d),
                 "stability_limit": limit, "stability_limit_analytic": analytic,
                 "stability_limit_error": abs(limit - analytic) / analytic}
+
+
+TASKS = (Task("visp_four_points", {"target": PointTarget, "start": ObjectPose, "goal": ObjectPose, "servo": GainSchedules},
+              VISP_FOUR_POINTS, VispFourPoints, "surgisim.viz.free_camera:FreeCameraRecorder",
+              checks=(check_points, check_gains)),
+         Task("discrete_delay", {"target": PointTarget, "start": ObjectPose, "goal": ObjectPose, "loop": DelayLoop},
+              DISCRETE_DELAY, DiscreteDelay, "surgisim.viz.free_camera:FreeCameraRecorder", checks=(check_points,)))

@@ -24,22 +24,69 @@ target; its motion is the disturbance), the relative motion of the tip and the t
 residual), the beam's true tissue point against the target, the predictor's target motion at
 its horizon against the true one, and the recovery after a heart-rate step.
 """
-from dataclasses import replace
+from dataclasses import dataclass, replace
 
 import cv2
 import numpy as np
 
 from surgisim import metrics as m
 from surgisim.camera.acquisition import Frame
+from surgisim.checks import check_fixed_camera, check_loop
 from surgisim.control.compensation import CompensationParams, Compensator
 from surgisim.errors import ScenarioError
+from surgisim.fields import choice, num, vector
 from surgisim.linalg import damped_pinv
 from surgisim.prediction.harmonic import HarmonicPredictor, OscillatorBank
 from surgisim.prediction.make import make_predictor
-from surgisim.tasks.krupa import Krupa
+from surgisim.sections import FixedCamera, Instrument, OrganMotion, Phantom, Run, TargetMark, TargetVision, Task
+from surgisim.tasks import krupa
+from surgisim.tasks.krupa import BlinkVision, Krupa, KrupaStages, Lights, check_krupa
 from surgisim.vision.colour import colour_marker, find_marker
 from surgisim.vision.surface_point import beam_point, plane_normal, target_point
 from surgisim.world.motion import rhythms
+
+
+# --- the scenario's tables, cross-key rules and metrics ------------------------------------
+@dataclass(frozen=True)
+class HeartController(KrupaStages):
+    """Krupa's stages, then the tracking's law (control/compensation.py): "predictive" or "feedback"."""
+
+    mode: str = choice("predictive", "feedback", "predictive")
+
+
+@dataclass(frozen=True)
+class Tracking:
+    """The heart task: from start_s on (once Krupa's stages have positioned the instrument) the
+    compensator (control/compensation.py) keeps the tip where it is then relative to the target
+    mark, by controller.mode's law; predictor, gain (1/s) and the nominal rates (Hz) as the
+    breathing task's [controller]; the harmonic bank's harmonics and process noise; the lead of
+    the prediction is controller.compute_delay_s + time_constant_s (which also smooths the
+    fed-forward rate)."""
+
+    predictor: str = choice("harmonic", "harmonic", "repetitive", "last_sample")
+    gain: float = num(30.0, lo=0.0, lo_open=True)
+    breathing_hz: float = num(0.25, lo=0.0)
+    heart_hz: float = num(1.2, lo=0.0)
+    start_s: float = num(1.5, lo=0.0)
+    harmonics: tuple = vector([3, 6], n=2, lo=1)              # the bank's breathing and heart harmonics
+    process_std: tuple = vector([5e-5, 4.5e-4], n=2, lo=0.0)  # their random walks, m/sqrt(s)
+    time_constant_s: float = num(0.0, lo=0.0)                # the drives' lag the controller believes, s
+
+
+def check_heart(where: str, s) -> None:
+    """The heart task: the take-over while the heart is still (the tissue's plane is fitted from
+    the beam points swept before it)."""
+    if s.tracking.start_s > s.motion.start_s:
+        raise ScenarioError(f"{where}: tracking.start_s: expected at most motion.start_s "
+                            f"({s.motion.start_s:g} s): the tissue's plane is fitted from the beam points "
+                            f"swept before the take-over, while the heart is still")
+
+
+#: The metrics a run reports (the names [expect] may use), in print order.
+METRICS = ("mode", "predictor", "rms_disturbance_mm", "rms_residual_mm", "residual_ratio", "residual_ratio_whole",
+           "residual_offset_mm", "prediction_rms_mm", "freq_error_ratio", "time_unlocked_s", "step_residual_ratio",
+           "recovery_time_s", "recovery_beats", "spot_to_target_rms_mm", "mark_lost_frames", "settle_s",
+           "final_stage") + tuple(k for k in krupa.METRICS if k != "final_stage")  # then Krupa's, the common ones last
 
 SETTLE_BREATHS = 2       # breathing periods after the motion's ramp before the metrics count
 STEP_WINDOW_BEATS = 2
@@ -218,3 +265,9 @@ class HeartTracking(Krupa):
             out["recovery_time_s"] = float(above[-1] + beat - step_t) if len(above) else 0.0
             out["recovery_beats"] = out["recovery_time_s"] * motion.heart_hz * (1 + motion.rate_step)
         return out
+
+
+TASK = Task("heart", {"instrument": Instrument, "camera": FixedCamera, "phantom": Phantom, "motion": OrganMotion,
+                    "lights": Lights, "vision": BlinkVision, "target": TargetMark, "target_vision": TargetVision,
+                    "controller": HeartController, "tracking": Tracking, "run": Run}, METRICS, HeartTracking,
+            "surgisim.viz.heart:HeartRecorder", checks=(check_loop, check_fixed_camera, check_krupa, check_heart))

@@ -8,16 +8,100 @@ filtering; vision/cross_ratio.py gives the spot centre and the depth; control/kr
 identify -> retrieve -> position stages. Ground truth (true spot and LED pixels, true depth, the
 true J_w by finite differences) is kept for metrics only.
 """
+from dataclasses import dataclass
+
 import numpy as np
 
+from surgisim import metrics
 from surgisim.camera.acquisition import Frame
-from surgisim.errors import ScenarioError
+from surgisim.checks import check_fixed_camera, check_loop
 from surgisim.control.krupa import KrupaController, KrupaParams, Measurement
+from surgisim.errors import ScenarioError
+from surgisim.fields import integer, num, vector
 from surgisim.linalg import cross3, damped_pinv, homogeneous
 from surgisim.runner import Loop
+from surgisim.sections import FixedCamera, Instrument, Phantom, Run, Task, Timing
 from surgisim.vision.blink import BlinkDetector, BlinkParams
 from surgisim.vision.cross_ratio import depth_from_cross_ratio, spot_centre
 from surgisim.world.lights import LaserPointer, Marker, billboard, on_fraction
+
+
+# --- the scenario's tables, cross-key rules and metrics ------------------------------------
+@dataclass(frozen=True)
+class Lights:
+    """Blink schedule of the instrument's lasers and LEDs against the camera's frames.
+
+    Lasers fire during even blink periods, LEDs during odd ones, each for exposure_s at the start
+    of its period; a blink period lasts period_scale camera periods and starts phase_s after the
+    first exposure (1, 0: in step with the frames, lasers lighting exactly the even exposures and
+    LEDs the odd ones). Each exposure lasts exposure_s; a light on for part of it shows at that
+    fraction of its brightness.
+    """
+
+    period_scale: float = num(1.0, lo=0.0, lo_open=True)
+    phase_s: float = num(0.0)
+    exposure_s: float = num(0.004, lo=0.0, lo_open=True)
+    spot_radius_m: float = num(0.001, lo=0.0, lo_open=True)
+    led_radius_m: float = num(0.0013, lo=0.0, lo_open=True)
+
+
+@dataclass(frozen=True)
+class BlinkVision:
+    """Temporal high-pass detection (vision/blink.py)."""
+
+    diff_threshold: int = integer(50, lo=1, hi=254)
+    min_area_px: int = integer(4, lo=1)
+    max_area_px: int = integer(400, lo=1)
+    max_elongation: float = num(2.0, lo=1.0)
+    max_motion_px: int = integer(6, lo=0)
+    collinear_tol_px: float = num(1.0, lo=0.0, lo_open=True)
+
+
+@dataclass(frozen=True)
+class KrupaStages(Timing):
+    """Identification, retrieval and positioning (seed 003, "Control of the position of the spot")."""
+
+    gain: float = num(2.0, lo=0.0)                 # spot-centre servo, 1/s
+    depth_gain: float = num(2.0, lo=0.0)           # insertion servo, 1/s
+    desired_px: tuple = vector([], n=2)            # empty: the image centre
+    depth_target_m: float = num(0.01, lo=0.0, lo_open=True)
+    identify_rate: float = num(0.1, lo=0.0, lo_open=True)    # rad/s of each open-loop move
+    identify_time_s: float = num(0.4, lo=0.0, lo_open=True)  # dT of each move
+    identify_settle_s: float = num(0.1, lo=0.0)             # wait before reading the image
+    retrieval_done_px: float = num(2.0, lo=0.0, lo_open=True)
+    retrieval_done_hold_s: float = num(0.3, lo=0.0)
+    approach_mps: float = num(0.02, lo=0.0)                  # blind insertion until the markers show
+    approach_max_m: float = num(0.08, lo=0.0)
+    jw_px_per_rad: tuple = vector([], n=4)                   # [J11, J12, J21, J22]; empty: identify
+
+
+def check_krupa(where: str, s) -> None:
+    """The krupa task's relations between keys."""
+    for key, rows, index, what in (("phantom.flashers", s.phantom.flashers, 2, "a frequency_hz > 0"),
+                                   ("phantom.bright_patches", s.phantom.bright_patches, 2, "a radius_m > 0")):
+        for row in rows:
+            if not row[index] > 0:
+                raise ScenarioError(f"{where}: {key}: expected rows with {what}, got {list(row)}")
+    offsets = s.instrument.led_offsets_m
+    if not offsets[0] < offsets[1] < offsets[2]:
+        raise ScenarioError(f"{where}: instrument.led_offsets_m: expected increasing distances (tip-most first), "
+                            f"got {list(offsets)}")
+    ctl = s.controller
+    if ctl.jw_px_per_rad and abs(np.linalg.det(np.reshape(ctl.jw_px_per_rad, (2, 2)))) < 1e-9:
+        raise ScenarioError(f"{where}: controller.jw_px_per_rad: expected an invertible 2x2 matrix, "
+                            f"got {list(ctl.jw_px_per_rad)}")
+    periods = ctl.identify_time_s * ctl.rate_hz
+    if abs(periods - round(periods)) > 1e-6 or round(periods) < 1:
+        raise ScenarioError(f"{where}: controller.identify_time_s: expected a whole number of control periods "
+                            f"({1.0 / ctl.rate_hz:g} s), got {ctl.identify_time_s:g}")
+    if ctl.identify_settle_s < ctl.compute_delay_s:
+        raise ScenarioError(f"{where}: controller.identify_settle_s: expected at least controller.compute_delay_s "
+                            f"({ctl.compute_delay_s:g} s), got {ctl.identify_settle_s:g}")
+
+
+#: The metrics a run reports (the names [expect] may use), in print order.
+METRICS = ("retrieval_time_s", "final_error_px", "depth_error_mm", "final_depth_mm", "final_depth_error_mm",
+           "jw_relative_error", "jw_stable", "detection_precision", "detection_recall", "final_stage") + metrics.COMMON
 
 FIBRES = [f"fibre_{i}" for i in range(4)]
 LEDS = [f"led_{i}" for i in range(3)]
@@ -265,3 +349,8 @@ class Krupa(Loop):
                 lost += not reported
         return {"detection_precision": tp / (tp + fp) if tp + fp else None,
                 "detection_recall": found / expected if expected else None, "features_lost_frames": lost}
+
+
+TASK = Task("krupa", {"instrument": Instrument, "camera": FixedCamera, "phantom": Phantom, "lights": Lights,
+                    "vision": BlinkVision, "controller": KrupaStages, "run": Run}, METRICS, Krupa,
+            "surgisim.viz.krupa:KrupaRecorder", checks=(check_loop, check_fixed_camera, check_krupa))

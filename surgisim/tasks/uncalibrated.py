@@ -10,12 +10,56 @@ starting Jacobian instead of the test moves (controller.jacobian_px_per_rad), e.
 Metrics add the estimate's error against the true Jacobian (finite differences of the true
 projection through the holder's model, ground truth) when servoing starts and at the end.
 """
+from dataclasses import dataclass
+
 import numpy as np
 
+from surgisim import metrics
 from surgisim.camera.acquisition import Frame
+from surgisim.checks import check_loop
 from surgisim.control.uncalibrated_servo import UncalibratedServo, params_from_section, starting_jacobian
+from surgisim.errors import ScenarioError
+from surgisim.fields import integer, num, vector
+from surgisim.sections import Camera, Phantom, Robot, Run, Task, Timing
 from surgisim.specification import Alignment, TaskPrimitive
-from surgisim.tasks.centering import Centering
+from surgisim.tasks.centering import Centering, Laser, Vision
+
+
+# --- the scenario's tables, cross-key rules and metrics ------------------------------------
+@dataclass(frozen=True)
+class UncalibratedController(Timing):
+    """Uncalibrated servoing (control/uncalibrated_servo.py): test moves, then Broyden updates."""
+
+    gain: float = num(2.0, lo=0.0, lo_open=True)               # 1/s
+    probe_rad: float = num(0.01, lo=0.0, lo_open=True)         # first test move of each joint
+    max_rate: float = num(0.3, lo=0.0, lo_open=True)           # rad/s
+    approach_s: float = num(0.06, lo=0.0, lo_open=True)        # drive to a test position
+    arrive_tol: float = num(0.01, lo=0.0, lo_open=True)        # fraction of the test move
+    broyden_alpha: float = num(0.5, lo=0.0, lo_open=True, hi=1.0)
+    min_step_rad: float = num(0.002, lo=0.0)                   # shortest move Broyden learns from
+    jacobian_px_per_rad: tuple = vector([], n=4)               # [J11, J12, J21, J22] to start from; empty: test moves
+
+
+@dataclass(frozen=True)
+class ReachController(UncalibratedController):
+    """The uncalibrated reach: the spot to desired_px, done within done_px for hold frames."""
+
+    desired_px: tuple = vector([], n=2)                        # empty: the image centre
+    done_px: float = num(0.3, lo=0.0, lo_open=True)
+    hold: int = integer(5, lo=1)
+
+
+def check_uncalibrated(where: str, s) -> None:
+    J = s.controller.jacobian_px_per_rad
+    if J and abs(np.linalg.det(np.reshape(J, (2, 2)))) < 1e-9 * max(np.abs(J)) ** 2:
+        raise ScenarioError(f"{where}: controller.jacobian_px_per_rad: expected an invertible 2x2 matrix "
+                            f"[J11, J12, J21, J22], got {list(J)}")
+
+
+#: The metrics a run reports (the names [expect] may use), in print order.
+METRICS = ("initial_error_px", "final_error_px", "final_measured_error_px", "settling_time_s",
+           "identification_time_s", "final_stage", "broyden_updates", "jacobian_error_initial",
+           "jacobian_error_final", "detection_error_max_px", "max_overshoot_ratio") + metrics.COMMON
 
 INPUTS = (0, 1)   # trocar_pitch, trocar_yaw
 
@@ -65,3 +109,8 @@ class UncalibratedReach(Centering):
                    jacobian_error_initial=self.jacobian_truth.get("initial"),
                    jacobian_error_final=self.jacobian_error(ctl.J, self.plant.q) if ctl.J is not None else None)
         return out
+
+
+TASK = Task("uncalibrated", {"robot": Robot, "camera": Camera, "phantom": Phantom, "laser": Laser, "vision": Vision,
+                           "controller": ReachController, "run": Run}, METRICS, UncalibratedReach,
+            "surgisim.viz.centering:CenteringRecorder", checks=(check_loop, check_uncalibrated))

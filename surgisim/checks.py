@@ -1,0 +1,60 @@
+"""Cross-key rules several tasks share, run when a scenario loads (each check(where, scenario)
+raises a ScenarioError naming the file and the key). A task's own rules live in its module."""
+import numpy as np
+
+from surgisim.errors import ScenarioError
+
+
+def whole_steps(where: str, key: str, period: float, dt: float) -> None:
+    steps = period / dt
+    if abs(steps - round(steps)) > 1e-6 or round(steps) < (1 if key.endswith("_hz") else 0):
+        raise ScenarioError(f"{where}: {key}: expected a period that is a whole number of run.physics_dt_s "
+                            f"({dt:g} s), got {period:g} s")
+
+
+def check_lens(where: str, c) -> None:
+    """A [camera] table's clipping planes in order and its principal point inside the image."""
+    if c.far_m <= c.near_m:
+        raise ScenarioError(f"{where}: camera.far_m: expected a number > camera.near_m ({c.near_m:g}), got {c.far_m:g}")
+    for key, value, size in (("camera.cx", c.cx, c.width), ("camera.cy", c.cy, c.height)):
+        if not 0 <= value <= size - 1:
+            raise ScenarioError(f"{where}: {key}: expected a principal point inside the image (0 .. {size - 1}), "
+                                f"got {value:g}")
+
+
+def check_loop(where: str, s) -> None:
+    """Rules that relate several keys of a task in the rendered loop (runner.Loop)."""
+    dt = s.run.physics_dt_s
+    whole_steps(where, "camera.rate_hz", 1.0 / s.camera.rate_hz, dt)
+    whole_steps(where, "controller.rate_hz", 1.0 / s.controller.rate_hz, dt)
+    whole_steps(where, "camera.latency_s", s.camera.latency_s, dt)
+    whole_steps(where, "controller.compute_delay_s", s.controller.compute_delay_s, dt)
+    check_lens(where, s.camera)
+    desired = getattr(s.controller, "desired_px", ())
+    if desired and not (0 <= desired[0] <= s.camera.width - 1 and 0 <= desired[1] <= s.camera.height - 1):
+        raise ScenarioError(f"{where}: controller.desired_px: expected a pixel inside the "
+                            f"{s.camera.width}x{s.camera.height} image, got {list(s.controller.desired_px)}")
+    if getattr(s.controller, "intrinsics", ()):
+        fx, fy, cx, cy = s.controller.intrinsics
+        if not (fx > 0 and fy > 0 and 0 <= cx <= s.camera.width - 1 and 0 <= cy <= s.camera.height - 1):
+            raise ScenarioError(f"{where}: controller.intrinsics: expected [fx > 0, fy > 0, cx, cy] with the "
+                                f"principal point inside the image, got {list(s.controller.intrinsics)}")
+    if "laser" in s.sections and s.laser.origin_m == s.laser.aim_m:
+        raise ScenarioError(f"{where}: laser.aim_m: expected a point other than laser.origin_m, got {list(s.laser.aim_m)}")
+    if "lights" in s.sections and s.lights.exposure_s >= 1.0 / s.camera.rate_hz:
+        raise ScenarioError(f"{where}: lights.exposure_s: expected less than a camera period "
+                            f"({1.0 / s.camera.rate_hz:g} s), got {s.lights.exposure_s:g}")
+    if s.run.duration_s <= s.camera.latency_s:
+        raise ScenarioError(f"{where}: run.duration_s: expected more than camera.latency_s ({s.camera.latency_s:g} s) "
+                            f"so that a frame reaches vision, got {s.run.duration_s:g}")
+    if s.vision.max_area_px < s.vision.min_area_px:
+        raise ScenarioError(f"{where}: vision.max_area_px: expected an integer >= vision.min_area_px "
+                            f"({s.vision.min_area_px}), got {s.vision.max_area_px}")
+
+
+def check_fixed_camera(where: str, s) -> None:
+    """A laparoscope held still (look_at): a view direction that fixes the image's up."""
+    view = np.subtract(s.camera.target_m, s.camera.eye_m)
+    if np.linalg.norm(view) == 0 or np.linalg.norm(np.cross(view, [0.0, 1.0, 0.0])) < 1e-6 * np.linalg.norm(view):
+        raise ScenarioError(f"{where}: camera.target_m: expected a point away from camera.eye_m, not straight "
+                            f"along the world y axis, got {list(s.camera.target_m)}")
