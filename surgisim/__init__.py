@@ -10,3 +10,18 @@ __version__ = "0.1.0"
 #: Repository root in a checkout: holds robots/, phantoms/ and scenarios/ next to the package. An
 #: installed wheel ships them inside the package; surgisim.data.root() finds them in either case.
 ROOT = Path(__file__).resolve().parent.parent
+
+
+def simulation(scenario, *overrides: str):
+    """The simulation of a scenario (a bundled name, a .toml path, or a scenario.from_tables(...)
+    Scenario), with overrides as --set takes them ("controller.gain=3"). Swap its parts before
+    running it: sim.controller, sim.perception, sim.attach(observer) (parts.py); sim.run()
+    returns the metrics; sim.close() frees PyBullet."""
+    from surgisim import scenario as scenario_mod
+    from surgisim.tasks import make_simulation
+
+    if not isinstance(scenario, scenario_mod.Scenario):
+        scenario = scenario_mod.load(scenario, overrides)
+    elif overrides:
+        raise ValueError("overrides apply to a scenario loaded by name or path; give them to from_tables")
+    return make_simulation(scenario)

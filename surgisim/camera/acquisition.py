@@ -19,6 +19,7 @@ class Frame:
     hardware-triggered camera gives), and the ground truth at its exposure (for metrics only)."""
 
     step: int              # physics step of the exposure
+    t: float               # its time, s
     image: np.ndarray      # (h, w, 3) uint8 RGB
     encoders: np.ndarray   # joint positions at the exposure (rad, m)
     truth: dict
@@ -33,14 +34,14 @@ class Acquisition:
         self.rng = rng
         self._queue: deque[Frame] = deque()
 
-    def expose(self, step: int, image: np.ndarray, encoders: np.ndarray, truth: dict) -> None:
-        """Queue the image rendered at this physics step (RGB uint8), with noise added."""
+    def expose(self, step: int, t: float, image: np.ndarray, encoders: np.ndarray, truth: dict) -> None:
+        """Queue the image rendered at this physics step, time t (RGB uint8), with noise added."""
         if self.noise_std > 0:
             cv2.setRNGSeed(int(self.rng.integers(2**31)))
             noise = np.empty(image.shape[:2], np.int16)
             cv2.randn(noise, 0.0, self.noise_std)
             image = cv2.add(image, cv2.merge([noise] * 3), dtype=cv2.CV_8U)
-        self._queue.append(Frame(step, image, encoders, truth))
+        self._queue.append(Frame(step, t, image, encoders, truth))
 
     def delivered(self, step: int):
         """Frames whose latency has elapsed by this step, oldest first."""

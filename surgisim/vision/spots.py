@@ -11,6 +11,8 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from surgisim.parts import Measurement
+
 
 _CROSS = cv2.getStructuringElement(cv2.MORPH_CROSS, (3, 3))
 _SQUARE = np.ones((3, 3), np.uint8)
@@ -94,3 +96,15 @@ def detect_spot(rgb: np.ndarray, params: SpotDetectorParams) -> SpotDetection:
     if len(accepted) == 1:
         return SpotDetection(accepted[0], tuple(rejected), "found")
     return SpotDetection(None, tuple(rejected + accepted), "not found" if not accepted else "ambiguous")
+
+
+class SpotPerception:
+    """The laser spot of a delivered frame as the measurement "spot" (pixels; None when no spot or
+    several), the detection kept as its detail."""
+
+    def __init__(self, params: SpotDetectorParams):
+        self.params = params
+
+    def perceive(self, frame) -> Measurement:
+        det = detect_spot(frame.image, self.params)
+        return Measurement(frame.t, frame.encoders, {"spot": det.spot.uv if det.spot is not None else None}, det)
