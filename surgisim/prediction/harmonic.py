@@ -30,7 +30,6 @@ breathing.
 from dataclasses import dataclass
 
 import numpy as np
-from filterpy.kalman import KalmanFilter
 
 from surgisim.prediction.bands import Band
 from surgisim.prediction.period import AutocorrelationTracker
@@ -66,6 +65,8 @@ class HarmonicPredictor:
         """trackers: one per band, each with update(sample), coast(), omega and locked
         (period.AutocorrelationTracker by default); another row's, shared, with update_trackers False (the same
         heart and breath seen on several axes: this row then runs its filter only)."""
+        from filterpy.kalman import KalmanFilter   # here, not at import: filterpy imports scipy.stats (2 s)
+
         if not len(bank.harmonics) == len(bank.process_std) == len(bands):
             raise ValueError("OscillatorBank needs one harmonics count and one process_std per band")
         if any(a.f0_hz >= b.f0_hz for a, b in zip(bands, bands[1:])):
