@@ -10,6 +10,8 @@ visp_four_points, discrete_delay: a free camera servoes on points, in closed for
 berry: a free camera moves around an unknown object, keeping it centred at constant size.
 endoscope: a cable-driven flexible endoscope keeps a patch of the breathing liver centred (repetitive control).
 """
+import importlib
+
 from surgisim.scenario import Scenario
 from surgisim.tasks.alignment import Alignment
 from surgisim.tasks.berry import Berry
@@ -21,21 +23,15 @@ from surgisim.tasks.heart import HeartTracking
 from surgisim.tasks.krupa import Krupa
 from surgisim.tasks.uncalibrated import UncalibratedReach
 
-from surgisim.viz.alignment import AlignmentRecorder
-from surgisim.viz.berry import BerryRecorder
-from surgisim.viz.breathing import BreathingRecorder
-from surgisim.viz.centering import CenteringRecorder
-from surgisim.viz.endoscope import EndoscopeRecorder
-from surgisim.viz.free_camera import FreeCameraRecorder
-from surgisim.viz.heart import HeartRecorder
-from surgisim.viz.krupa import KrupaRecorder
-from surgisim.viz.recording import Recording
-
-TASKS = {"centering": (Centering, CenteringRecorder), "krupa": (Krupa, KrupaRecorder),
-         "uncalibrated": (UncalibratedReach, CenteringRecorder), "alignment": (Alignment, AlignmentRecorder),
-         "breathing": (Breathing, BreathingRecorder), "heart": (HeartTracking, HeartRecorder),
-         "visp_four_points": (VispFourPoints, FreeCameraRecorder), "discrete_delay": (DiscreteDelay, FreeCameraRecorder),
-         "berry": (Berry, BerryRecorder), "endoscope": (Endoscope, EndoscopeRecorder)}
+#: Each task's simulation, and its recorder as "module.Class" in surgisim/viz/, imported by make_recorder
+#: only (the recorders import Rerun, which takes seconds to import).
+TASKS = {"centering": (Centering, "centering.CenteringRecorder"), "krupa": (Krupa, "krupa.KrupaRecorder"),
+         "uncalibrated": (UncalibratedReach, "centering.CenteringRecorder"),
+         "alignment": (Alignment, "alignment.AlignmentRecorder"),
+         "breathing": (Breathing, "breathing.BreathingRecorder"), "heart": (HeartTracking, "heart.HeartRecorder"),
+         "visp_four_points": (VispFourPoints, "free_camera.FreeCameraRecorder"),
+         "discrete_delay": (DiscreteDelay, "free_camera.FreeCameraRecorder"),
+         "berry": (Berry, "berry.BerryRecorder"), "endoscope": (Endoscope, "endoscope.EndoscopeRecorder")}
 
 
 def make_simulation(scenario: Scenario, recorder=None):
@@ -43,7 +39,9 @@ def make_simulation(scenario: Scenario, recorder=None):
     return TASKS[scenario.task][0](scenario, recorder=recorder)
 
 
-def make_recorder(scenario: Scenario, path) -> Recording:
-    """The task's Rerun recorder, writing to path."""
+def make_recorder(scenario: Scenario, path):
+    """The task's Rerun recorder (a viz.recording.Recording), writing to path."""
+    module, name = TASKS[scenario.task][1].split(".")
+    recorder = getattr(importlib.import_module(f"surgisim.viz.{module}"), name)
     run = scenario.sections.get("run")
-    return TASKS[scenario.task][1](path, run.record_image_hz if run else 25.0)
+    return recorder(path, run.record_image_hz if run else 25.0)
