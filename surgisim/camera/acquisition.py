@@ -32,6 +32,7 @@ class Acquisition:
         self.noise_std = noise_std
         self.rng = rng
         self._queue: deque[Frame] = deque()
+        self.latest: Frame | None = None   # the newest frame exposed (surgisim snapshot saves it)
 
     def expose(self, step: int, image: np.ndarray, encoders: np.ndarray, truth: dict) -> None:
         """Queue the image rendered at this physics step (RGB uint8), with noise added."""
@@ -40,7 +41,8 @@ class Acquisition:
             noise = np.empty(image.shape[:2], np.int16)
             cv2.randn(noise, 0.0, self.noise_std)
             image = cv2.add(image, cv2.merge([noise] * 3), dtype=cv2.CV_8U)
-        self._queue.append(Frame(step, image, encoders, truth))
+        self.latest = Frame(step, image, encoders, truth)
+        self._queue.append(self.latest)
 
     def delivered(self, step: int):
         """Frames whose latency has elapsed by this step, oldest first."""
