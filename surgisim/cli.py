@@ -1,21 +1,36 @@
-"""Command line: surgisim list | run | bench.
+"""Command line: surgisim list | run | snapshot | bench.
 
   surgisim list
   surgisim run NAME|PATH [--set section.key=value]... [--record PATH | --no-record]
                [--metrics PATH] [--seed N] [--duration S]
+  surgisim snapshot NAME|PATH [--at S] [--output PATH] [--set section.key=value]... [--seed N]
   surgisim bench [NAME...] [--output bench-results.json]
 
 run exits 0 when every [expect] criterion holds, 1 when one fails (each is named), 2 on a user
-error (one line naming the file, the key and what was expected).
+error (one line naming the file, or the option, the key and what was expected). Without --record
+or --no-record, each run writes a new recording, ./recordings/NAME-YYYYMMDD-HHMMSS.rrd.
+
+Only the scenario loader is imported up front: the tasks (PyBullet, Pinocchio), Rerun and
+filterpy load once a scenario is valid and a simulation is made, so listing, help and user
+errors answer at once. Output into a closed pipe (surgisim list | head -3) ends quietly, exit 141.
 """
 import argparse
+import contextlib
+import itertools
 import json
 import math
+import os
 import sys
+import time
 from pathlib import Path
 
-from surgisim import ROOT, scenario as scenario_mod
+from surgisim import scenario as scenario_mod
 from surgisim.errors import ScenarioError
+
+#: Where run writes its recording without --record: relative to the current folder.
+RECORDINGS = Path("recordings")
+#: The exit status of a command whose reader closed its output (128 + SIGPIPE, as the shell reports).
+EXIT_BROKEN_PIPE = 141
 
 
 def _progress(stream):
@@ -42,6 +57,90 @@ def _fmt(value) -> str:
     return str(value)
 
 
+# --- scenario + options ---------------------------------------------------------------------------
+def _overrides(args) -> list[tuple[str, str]]:
+    """(override, the option it came from) for each --set, and --seed and --duration as run keys."""
+    pairs = [(text, f"--set {text}") for text in args.set or []]
+    for option, key in (("seed", "seed"), ("duration", "duration_s")):
+        value = getattr(args, option, None)
+        if value is not None:
+            pairs.append((f"run.{key}={value}", f"--{option} {value:g}" if isinstance(value, float) else f"--{option} {value}"))
+    return pairs
+
+
+def _relabel(message: str, source: str, override: str, option: str) -> str:
+    """A loader's message about one override, named by its option: "FILE: run.seed: expected ..."
+    -> "--seed -1: expected ...", "--set 'a.b=1': unknown section ..." -> "--set a.b=1: unknown section ...".
+    The key stays where the message is about another key than the one set (a cross-key rule)."""
+    for prefix in (f"{source}: ", f"--set {override!r}: "):
+        if message.startswith(prefix):
+            message = message[len(prefix):]
+            break
+    key = override.partition("=")[0].strip()
+    if message.startswith(f"{key}: "):
+        message = message[len(key) + 2:]
+    return f"{option}: {message}"
+
+
+def _load(args) -> tuple:
+    """The scenario with the options' overrides, and those (override, option) pairs. A mistake in an
+    override is blamed on its option (the first override whose addition fails to load), one in the
+    file on the file. --seed and --duration on a closed-form task (no [run] table) are refused."""
+    pairs = _overrides(args)
+    try:
+        return scenario_mod.load(args.scenario, tuple(text for text, _ in pairs)), pairs
+    except ScenarioError as exc:
+        error = exc
+    try:
+        loaded = scenario_mod.load(args.scenario)
+    except ScenarioError:
+        raise error from None      # the file itself does not load: its message, as the loader gave it
+    for i, (text, option) in enumerate(pairs):
+        if text.startswith("run.") and not option.startswith("--set") and "run" not in loaded.sections:
+            raise ScenarioError(f"{option.split()[0]}: task {loaded.task!r} ({loaded.source}) runs in closed form, "
+                                f"without a [run] table") from None
+        try:
+            loaded = scenario_mod.load(args.scenario, tuple(t for t, _ in pairs[:i + 1]))
+        except ScenarioError as exc:
+            raise ScenarioError(_relabel(str(exc), loaded.source, text, option)) from None
+    raise error
+
+
+@contextlib.contextmanager
+def _blamed(source: str, pairs):
+    """Errors a simulation raises about a key that an option set ("FILE: robot.q0: ...") name the option."""
+    try:
+        yield
+    except ScenarioError as exc:
+        message = str(exc)
+        for text, option in reversed(pairs):
+            key = text.partition("=")[0].strip()
+            if message.startswith(f"{source}: {key}: "):
+                raise ScenarioError(_relabel(message, source, text, option)) from None
+        raise
+
+
+def _new_recording(name: str) -> Path:
+    """A new file recordings/NAME-YYYYMMDD-HHMMSS.rrd (then -2, -3, ...), created empty to hold its name."""
+    try:
+        RECORDINGS.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ScenarioError(f"{RECORDINGS}: cannot create the recordings folder ({exc.strerror}); "
+                            f"give --record PATH or --no-record") from None
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    for i in itertools.count(1):
+        path = RECORDINGS / (f"{name}-{stamp}.rrd" if i == 1 else f"{name}-{stamp}-{i}.rrd")
+        try:
+            with open(path, "x"):
+                return path
+        except FileExistsError:
+            continue
+        except OSError as exc:
+            raise ScenarioError(f"{path}: cannot create the recording ({exc.strerror}); "
+                                f"give --record PATH or --no-record") from None
+
+
+# --- commands -------------------------------------------------------------------------------------
 def cmd_list(_args) -> int:
     for path in sorted(scenario_mod.scenario_dir().glob("*.toml")):
         try:
@@ -53,29 +152,33 @@ def cmd_list(_args) -> int:
 
 
 def cmd_run(args) -> int:
-    from surgisim.tasks import make_recorder, make_simulation
-
-    sc = scenario_mod.load(args.scenario, tuple(args.set or []))
-    run_options = {"--seed": ("seed", args.seed), "--duration": ("duration_s", args.duration)}
-    overrides = [f"run.{key}={value}" for key, value in run_options.values() if value is not None]
-    if overrides:
-        if "run" not in sc.sections:
-            used = next(option for option, (_, value) in run_options.items() if value is not None)
-            raise ScenarioError(f"{used}: task {sc.task!r} ({sc.source}) runs in closed form, without a [run] table")
-        sc = scenario_mod.load(args.scenario, tuple(args.set or []) + tuple(overrides))
-    record = None if args.no_record else Path(args.record or ROOT / "recordings" / f"{sc.name}.rrd")
+    sc, pairs = _load(args)
     if args.metrics and not Path(args.metrics).parent.is_dir():
         raise ScenarioError(f"--metrics {args.metrics}: expected a file in an existing folder")
-    if record:
+    record, reserved = None, False
+    if args.record:
+        record = Path(args.record)
         try:
             record.parent.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
             raise ScenarioError(f"--record {record}: cannot create its folder ({exc.strerror})") from None
-    recorder = make_recorder(sc, record) if record else None
-    sim = make_simulation(sc, recorder=recorder)
+    elif not args.no_record:
+        record, reserved = _new_recording(sc.name), True
+
+    from surgisim.tasks import make_recorder, make_simulation
+
+    try:
+        with _blamed(sc.source, pairs):
+            recorder = make_recorder(sc, record) if record else None
+            sim = make_simulation(sc, recorder=recorder)
+    except BaseException:
+        if reserved:
+            record.unlink(missing_ok=True)     # no run, no recording
+        raise
     print(f"{sc.name}: {sc.description}", file=sys.stderr)
     try:
-        metrics = sim.run(progress=_progress(sys.stderr) if sys.stderr.isatty() or args.progress else None)
+        with _blamed(sc.source, pairs):
+            metrics = sim.run(progress=_progress(sys.stderr) if sys.stderr.isatty() or args.progress else None)
     finally:
         if recorder is not None:
             recorder.close()
@@ -103,6 +206,47 @@ def cmd_run(args) -> int:
     return 0
 
 
+def cmd_snapshot(args) -> int:
+    """The scope camera's newest frame exposed at or before --at (simulated s), as a PNG: the image
+    vision receives (rendered, sensor noise added), whatever the task."""
+    sc, pairs = _load(args)
+    if "run" not in sc.sections:
+        raise ScenarioError(f"snapshot: task {sc.task!r} ({sc.source}) runs in closed form: it renders no images")
+    duration = sc.run.duration_s
+    if not 0 <= args.at <= duration:
+        raise ScenarioError(f"--at {args.at:g}: expected a time in 0 .. run.duration_s ({duration:g} s; "
+                            f"--set run.duration_s=... for a later one)")
+    output = Path(args.output or f"{sc.name}-{args.at:g}s.png")
+    if output.suffix.lower() != ".png":
+        raise ScenarioError(f"--output {output}: expected a .png file")
+    if not output.parent.is_dir():
+        raise ScenarioError(f"--output {output}: expected a file in an existing folder")
+
+    import cv2
+
+    from surgisim.tasks import make_simulation
+
+    with _blamed(sc.source, pairs):
+        sim = make_simulation(sc)
+    try:
+        acquisition = getattr(sim, "acquisition", None)
+        if acquisition is None:
+            raise ScenarioError(f"snapshot: task {sc.task!r} ({sc.source}) has no camera frames to save")
+        with _blamed(sc.source, pairs):
+            while sim.t <= args.at + 1e-9:      # the step about to run is at sim.t
+                sim.step()
+        frame = acquisition.latest
+    finally:
+        sim.close()
+    if frame is None:
+        raise ScenarioError(f"--at {args.at:g}: no frame exposed by then")
+    if not cv2.imwrite(str(output), cv2.cvtColor(frame.image, cv2.COLOR_RGB2BGR)):
+        raise ScenarioError(f"--output {output}: cannot write the image")
+    height, width = frame.image.shape[:2]
+    print(f"{output}: {sc.name}'s camera at {frame.step * sim.dt:.6g} s ({width}x{height})")
+    return 0
+
+
 def cmd_bench(args) -> int:
     from surgisim.bench import benchmark, write_results
 
@@ -122,23 +266,39 @@ def main(argv=None) -> int:
     run.add_argument("scenario", help="a scenario name (scenarios/NAME.toml) or a path to a .toml file")
     run.add_argument("--set", action="append", metavar="SECTION.KEY=VALUE", help="override a scenario value")
     group = run.add_mutually_exclusive_group()
-    group.add_argument("--record", metavar="PATH", help="recording path (default recordings/NAME.rrd)")
+    group.add_argument("--record", metavar="PATH",
+                       help="recording path (default: a new recordings/NAME-YYYYMMDD-HHMMSS.rrd in the current folder)")
     group.add_argument("--no-record", action="store_true", help="write no recording")
     run.add_argument("--metrics", metavar="PATH", help="write the metrics as JSON")
     run.add_argument("--seed", type=int, help="random seed (overrides run.seed)")
     run.add_argument("--duration", type=float, metavar="S", help="simulated seconds (overrides run.duration_s)")
     run.add_argument("--progress", action="store_true", help="show the progress bar even when not on a terminal")
     run.set_defaults(func=cmd_run)
+    snap = sub.add_parser("snapshot", help="save the scope camera's frame at a simulated time as PNG")
+    snap.add_argument("scenario", help="a scenario name (scenarios/NAME.toml) or a path to a .toml file")
+    snap.add_argument("--at", type=float, default=0.0, metavar="S",
+                      help="simulated time (default 0): the newest frame exposed at or before it")
+    snap.add_argument("--output", metavar="PATH", help="PNG path (default NAME-Ss.png in the current folder)")
+    snap.add_argument("--set", action="append", metavar="SECTION.KEY=VALUE", help="override a scenario value")
+    snap.add_argument("--seed", type=int, help="random seed (overrides run.seed)")
+    snap.set_defaults(func=cmd_snapshot)
     bench = sub.add_parser("bench", help="real-time factor and loop overhead over rendering")
     bench.add_argument("scenarios", nargs="*", default=["laparoscope_centering"])
     bench.add_argument("--output", default="bench-results.json")
     bench.set_defaults(func=cmd_bench)
     args = parser.parse_args(argv)
     try:
-        return args.func(args)
+        code = args.func(args)
+        sys.stdout.flush()      # a closed pipe shows here, not at exit
+        return code
     except ScenarioError as exc:
         print(f"surgisim: error: {exc}", file=sys.stderr)
         return 2
+    except BrokenPipeError:
+        # The reader went away (surgisim list | head -3): the rest of the output goes nowhere, and
+        # Python's flush at exit finds no broken pipe to report (docs.python.org, signal: SIGPIPE).
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return EXIT_BROKEN_PIPE
 
 
 if __name__ == "__main__":

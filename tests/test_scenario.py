@@ -112,7 +112,7 @@ def test_console_script_gives_no_traceback(tmp_path):
                          capture_output=True, text=True, timeout=600)   # guards a hang: 3 s idle
     assert out.returncode == 2
     assert "Traceback" not in out.stderr and out.stderr.strip().count("\n") == 0
-    assert "camera.fx: expected a finite number > 0" in out.stderr
+    assert "--set camera.fx=-3: expected a finite number > 0" in out.stderr   # the option, not the file
 
 
 @pytest.mark.parametrize("option, path, message", [
