@@ -38,12 +38,12 @@ def test_object_stays_centred_and_sized_while_the_camera_travels_around_it(navig
     assert m["distance_variation_ratio"] < 0.02
     assert m["features_lost_frames"] == 0 and m["frames"] == 249
     # the positioning phase took it from 74 px off-centre and 14 % small to the goal
-    s, t, K = np.array(task.history.true_s), np.array(task.history.t), task.intrinsics
+    s, t, K = np.array(task.true_s), np.array(task.history.frame_t), task.intrinsics
     centre_px = np.hypot(K.fx * s[:, 0], K.fy * s[:, 1])
     assert centre_px[0] > 50 and s[0, 2] / task.L_star < 0.9
     assert centre_px[(t > 2.5) & (t < 3.0)].max() < 0.5
     # vision agrees with the truth: centre within the pixel grid, L_L short by the pixel-centre bias
-    err = (np.array(task.history.measured_s) - s) * [K.fx, K.fy, K.fy]
+    err = (np.array(task.measured_s) - s) * [K.fx, K.fy, K.fy]
     assert np.abs(err[:, :2]).max() < 0.7 and -2.5 < err[:, 2].min() and err[:, 2].max() < 0.5
 
 
@@ -52,7 +52,7 @@ def test_travel_lag_is_the_depth_estimate_error_in_closed_form():
     orbit has radius z*: the hybrid law settles at e_x = V (1/z* - 1/z) / lambda (any gamma)."""
     task, _ = run("controller.z_estimate_m=0.05", "run.duration_s=6.0")
     ctl, V = task.scenario.controller, task.scenario.navigation.velocity_mps[0]
-    t, s = np.array(task.history.t), np.array(task.history.true_s)
+    t, s = np.array(task.history.frame_t), np.array(task.true_s)
     late = t > 4.5
     z = np.mean([np.linalg.norm(M[:3, 3] - task.object.centre) for M, on in zip(task.history.wMc, late) if on])
     predicted_px = task.intrinsics.fx * V * (1 / ctl.z_estimate_m - 1 / z) / ctl.gain
@@ -125,7 +125,7 @@ def test_object_image_is_exact():
 def test_a_lost_object_holds_the_camera_still():
     task, m = run("vision.hsv_low=[50, 100, 40]", "vision.hsv_high=[70, 255, 255]", "run.duration_s=0.4")
     assert m["features_lost_frames"] == m["frames"] == 9
-    np.testing.assert_allclose(task.wMc, task.history.wMc[0], atol=1e-15)
+    np.testing.assert_allclose(task.plant.wMc, task.history.wMc[0], atol=1e-15)
 
 
 def test_recording_holds_the_image_overlays_and_plots(tmp_path):

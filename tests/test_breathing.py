@@ -43,16 +43,16 @@ def test_a_hidden_mark_holds_the_scope_still_and_tracking_resumes(make_sim):
     away[2, 3] = -10.0
     sim.scene.set_pose(body, away)                                             # far below the world
     lost_before = int(np.isnan(np.array(sim.measured_px)[:, 0]).sum())
-    q_start = sim.q.copy()
+    q_start = sim.plant.q.copy()
     sim.run(0.4)                                                               # stale, then the drives settle
-    q_held = sim.q.copy()
+    q_held = sim.plant.q.copy()
     sim.run(0.6)
-    assert np.abs(sim.q - q_held).max() < 1e-6 and np.all(np.isfinite(sim.q))  # the drives' lag decaying
+    assert np.abs(sim.plant.q - q_held).max() < 1e-6 and np.all(np.isfinite(sim.plant.q))  # the drives' lag decaying
     assert np.abs(q_held - q_start).max() < 0.05                               # it did not run away first
     assert int(np.isnan(np.array(sim.measured_px)[:, 0]).sum()) - lost_before >= 20
     sim.organ.bodies.append((body, rMb))
     sim.run(2.0)
-    assert np.abs(sim.q - q_held).max() > 0.01                                 # moving again
+    assert np.abs(sim.plant.q - q_held).max() > 0.01                                 # moving again
     err = np.linalg.norm(np.array(sim.true_px[-10:]) - sim.desired_px, axis=1)
     # following the mark again, by feedback's law (the breathing tracker locks after three of its
     # periods, about 11.6 s: until then the predictive mode uses feedback's): 18.5 px at most

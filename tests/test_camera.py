@@ -36,7 +36,7 @@ def test_laser_spot_in_the_scenario_renders_where_k_projects_it(make_sim):
     wMc = sim.camera_pose()
     from surgisim.vision.spots import detect_spot
 
-    det = detect_spot(sim.render(wMc), sim.detector)
+    det = detect_spot(sim.render(wMc), sim.perception.params)
     assert det.status == "found"
     assert np.linalg.norm(det.spot.uv - sim.true_spot_px(wMc)) < 0.5
 
@@ -57,7 +57,7 @@ def test_a_command_acts_after_the_compute_delay(make_sim):
     """First frame delivered at the latency (20 ms); the robot starts moving compute_delay later."""
     for delay in (0.0, 0.01, 0.03):
         sim = make_sim("laparoscope_centering", f"controller.compute_delay_s={delay}")
-        q0 = sim.q.copy()
-        while np.array_equal(sim.q, q0):
+        q0 = sim.plant.q.copy()
+        while np.array_equal(sim.plant.q, q0):
             sim.step()
         assert round((sim.n - 1) * sim.dt, 9) == round(0.02 + delay, 9)

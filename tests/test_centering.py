@@ -52,9 +52,9 @@ def test_the_specular_distractor_is_in_view_and_rejected(make_sim):
         if duration:
             sim.run(duration)
         sim.laser.update()
-        det = detect_spot(sim.render(sim.camera_pose()), sim.detector)
+        det = detect_spot(sim.render(sim.camera_pose()), sim.perception.params)
         assert det.status == "found"
-        assert any(b.elongation > 3 * sim.detector.max_elongation and b.area >= sim.detector.min_area_px
+        assert any(b.elongation > 3 * sim.perception.params.max_elongation and b.area >= sim.perception.params.min_area_px
                    for b in det.rejected)
 
 
@@ -101,10 +101,10 @@ def test_lost_spot_holds_still_then_resumes(make_sim):
     aim = sim.laser.direction * 0.1 + sim.laser.origin
     sim.laser.aim_at([0.18, 0.12, 0.0])  # spot lands far outside the field of view
     sim.run(0.1)  # let the last good frame through the latency and the compute delay
-    q_held = sim.q.copy()
+    q_held = sim.plant.q.copy()
     lost_before = sim.metrics(1.0)["features_lost_frames"]
     sim.run(1.0)
-    np.testing.assert_array_equal(sim.q, q_held)
+    np.testing.assert_array_equal(sim.plant.q, q_held)
     m = sim.metrics(1.0)
     assert m["features_lost_frames"] - lost_before >= 49
     sim.laser.aim_at(aim)

@@ -68,10 +68,10 @@ def test_a_bad_override_found_by_the_simulation_names_its_option_and_leaves_no_r
 def test_the_files_own_mistake_is_still_the_files(tmp_path, capsys):
     bad = tmp_path / "bad.toml"
     bad.write_text((cli.scenario_mod.scenario_dir() / "laparoscope_centering.toml").read_text()
-                   .replace("gain = ", "gian = "))
+                   .replace("compute_delay_s = ", "compute_delay = "))
     assert main(["run", str(bad), "--set", "camera.fx=500", "--seed", "2", "--no-record"]) == 2
     message = one_line_error(capsys)
-    assert message.startswith(f"{bad}: unknown key controller.gian"), message
+    assert message.startswith(f"{bad}: unknown key controller.compute_delay"), message
 
 
 def test_each_run_records_a_new_file_in_the_current_folder(tmp_path, monkeypatch, capsys):
@@ -93,8 +93,9 @@ def test_a_new_recording_counts_up_within_a_second(tmp_path, monkeypatch):
 
 
 def test_listing_help_and_user_errors_import_no_simulation():
-    """What every call pays: no tasks, PyBullet, Rerun, filterpy or scipy before a simulation is made;
-    and the tasks themselves load Rerun (recorders) and filterpy (predictors) only when used."""
+    """What every call pays: no Rerun, filterpy or scipy before a simulation is made (loading a
+    scenario imports the task modules, which register its tables); the tasks themselves load
+    Rerun (recorders) and filterpy (predictors) only when used."""
     code = """if True:
         import contextlib, io, sys
         import surgisim.cli, surgisim.scenario
@@ -104,10 +105,10 @@ def test_listing_help_and_user_errors_import_no_simulation():
                 surgisim.cli.main(args)
             with contextlib.suppress(SystemExit):
                 surgisim.cli.main(["--help"])
-        heavy = ("surgisim.tasks", "pybullet", "rerun", "filterpy", "scipy")
+        heavy = ("rerun", "filterpy", "scipy")
         print(*[m for m in heavy if m in sys.modules])
         import surgisim.tasks
-        print(*[m for m in heavy[2:] if m in sys.modules])
+        print(*[m for m in heavy if m in sys.modules])
     """
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600)  # 3 s idle
     assert done.returncode == 0, done.stderr

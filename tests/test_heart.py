@@ -53,7 +53,7 @@ def test_an_unseen_mark_leaves_the_instrument_in_krupas_last_stage(make_sim):
     sim = make_sim(SCENARIO, "target_vision.hue=60")
     metrics = sim.run(2.0)
     assert sim.compensator is None and metrics["final_stage"] == "position"
-    assert np.all(np.isfinite(sim.q)) and metrics["rejected_commands"] == 0
+    assert np.all(np.isfinite(sim.plant.q)) and metrics["rejected_commands"] == 0
 
 
 @pytest.mark.parametrize("override, message", [

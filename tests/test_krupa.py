@@ -91,7 +91,7 @@ def test_cross_ratio_depth_matches_truth(krupa_run, depth_mm):
     """The instrument held still (gains 0, J_w given) at depths from 8 to 40 mm. (At 5 mm the
     shaft's end hides a spot from this camera, so the spot centre is lost, reported as lost.)"""
     done, _ = krupa_run
-    q = done.q.copy()
+    q = done.plant.q.copy()
     q[2] += done.true_depth() - depth_mm / 1e3
     jw = done.controller.jw_hat.reshape(-1).tolist()
     sim = make_simulation(load("krupa_retrieval", (f"instrument.q0={q.tolist()}", f"controller.jw_px_per_rad={jw}",
@@ -106,7 +106,7 @@ def test_cross_ratio_depth_matches_truth(krupa_run, depth_mm):
 
 def test_at_5_mm_the_occluded_pattern_is_reported_lost_not_guessed(krupa_run):
     done, _ = krupa_run
-    q = done.q.copy()
+    q = done.plant.q.copy()
     q[2] += done.true_depth() - 0.005
     sim = make_simulation(load("krupa_retrieval", (f"instrument.q0={q.tolist()}",
                                                    f"controller.jw_px_per_rad={done.controller.jw_hat.reshape(-1).tolist()}",
@@ -114,7 +114,7 @@ def test_at_5_mm_the_occluded_pattern_is_reported_lost_not_guessed(krupa_run):
     sim.run(0.3)
     laser = [f for f in sim.frames[2:] if f["group"] == "laser"]
     assert all(f["detection"].features is None for f in laser) and sim.depth is None
-    np.testing.assert_array_equal(sim.q, q)
+    np.testing.assert_array_equal(sim.plant.q, q)
     sim.close()
 
 
@@ -139,9 +139,9 @@ def test_desynchronised_blinking_is_reported_lost_and_the_robot_holds_still(over
     """phase 20 ms: lasers light the odd frames and LEDs the even ones, the opposite of what
     vision expects; a blink clock 10% slow: the pulses drift off the exposures."""
     sim = make_simulation(load("krupa_retrieval", overrides))
-    q0 = sim.q.copy()
+    q0 = sim.plant.q.copy()
     m = sim.run(2.0)
-    np.testing.assert_array_equal(sim.q, q0)
+    np.testing.assert_array_equal(sim.plant.q, q0)
     assert all(f["detection"].features is None for f in sim.frames)
     assert m["features_lost_frames"] >= 5  # frames with a group lit and in view, yet none reported
     sim.close()

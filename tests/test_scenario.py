@@ -37,9 +37,9 @@ def test_malformed_toml_names_the_file(tmp_path):
 
 
 def test_unknown_key_suggests_the_nearest(tmp_path):
-    path = write(tmp_path, BASE.replace("gain = ", "gian = "))
+    path = write(tmp_path, BASE.replace("compute_delay_s = ", "compute_delay = "))
     message = error_of(path)
-    assert path in message and "controller.gian" in message and "'gain'" in message
+    assert path in message and "controller.compute_delay" in message and "'compute_delay_s'" in message
 
 
 def test_unknown_section_suggests_the_nearest(tmp_path):
@@ -99,10 +99,10 @@ def test_bad_override_syntax_and_unknown_scenario():
 
 
 def test_cli_prints_one_line_and_exits_2(tmp_path, capsys):
-    code = main(["run", write(tmp_path, BASE.replace("gain = ", "gian = ")), "--no-record"])
+    code = main(["run", write(tmp_path, BASE.replace("compute_delay_s = ", "compute_delay = ")), "--no-record"])
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2
-    assert len(err) == 1 and err[0].startswith("surgisim: error:") and "controller.gian" in err[0]
+    assert len(err) == 1 and err[0].startswith("surgisim: error:") and "controller.compute_delay" in err[0]
 
 
 def test_console_script_gives_no_traceback(tmp_path):
