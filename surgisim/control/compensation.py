@@ -42,6 +42,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from surgisim.linalg import damped_pinv
+
 MODES = ("feedback", "predictive")
 
 
@@ -127,3 +129,21 @@ class Compensator:
         if self._issued is not None:   # every command issued, zeros included
             self._issued.append(x_dot)
         return x_dot
+
+
+class TipCompensation:
+    """The compensator as a controller (parts.py) of a fulcrum holder's tip: its tip velocity
+    (world, m/s; x the tip's position from the encoders through the holder's model) to the rates
+    of the driven joints through the tip's position Jacobian (damped near singularities), the
+    other joints held. Measurements reach the compensator through its own measure()."""
+
+    def __init__(self, compensator: Compensator, holder, driven: list):
+        self.compensator = compensator
+        self.holder = holder
+        self.driven = driven
+
+    def command(self, t: float, measurement, encoders: np.ndarray) -> np.ndarray:
+        x_dot = self.compensator.command(t, self.holder.tool_pose(encoders)[:3, 3])
+        q_dot = np.zeros(len(encoders))
+        q_dot[self.driven] = damped_pinv(self.holder.position_jacobian(encoders)[:, self.driven]) @ x_dot
+        return q_dot

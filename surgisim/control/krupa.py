@@ -116,3 +116,19 @@ class KrupaController:
             W[3] = p.approach_mps
             self._approached += p.approach_mps * dt
         return W
+
+
+class KrupaLaw:
+    """The stages as a controller (parts.py): the measurement's "centre" and "depth" (each a
+    Measurement above, stamped with its own frame's exposure) to joint rates, W_t through the
+    holder's trocar Jacobian J_t (kinematics/rcm.py), damped near singularities."""
+
+    def __init__(self, stages: KrupaController, holder, period_s: float):
+        self.stages = stages
+        self.holder = holder
+        self.period_s = period_s
+
+    def command(self, t: float, measurement, encoders: np.ndarray) -> np.ndarray:
+        centre, depth = (measurement.get("centre"), measurement.get("depth")) if measurement else (None, None)
+        W = self.stages.command(t, self.period_s, centre, depth)
+        return damped_pinv(self.holder.trocar_jacobian(encoders)) @ W

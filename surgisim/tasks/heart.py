@@ -32,10 +32,10 @@ import numpy as np
 from surgisim import metrics as m
 from surgisim.camera.acquisition import Frame
 from surgisim.checks import check_fixed_camera, check_loop
-from surgisim.control.compensation import CompensationParams, Compensator
+from surgisim.control.compensation import CompensationParams, Compensator, TipCompensation
+from surgisim.control.stages import TakeOver
 from surgisim.errors import ScenarioError
 from surgisim.fields import choice, num, vector
-from surgisim.linalg import damped_pinv
 from surgisim.prediction.harmonic import HarmonicPredictor, OscillatorBank
 from surgisim.prediction.make import make_predictor
 from surgisim.sections import FixedCamera, Instrument, OrganMotion, Phantom, Run, TargetMark, TargetVision, Task
@@ -105,9 +105,7 @@ class HeartTracking(Krupa):
         self.normal: np.ndarray | None = None      # the tissue's normal there, fitted at the take-over
         self.track: list[dict] = []                # per control step while tracking (truth, predictions)
         self.mark_lost_frames = 0                  # laser frames with the spot centre but not the whole mark
-
-    def tip(self, q: np.ndarray) -> np.ndarray:
-        return self.plant.holder.tool_pose(q)[:3, 3]
+        self.controller = TakeOver(self.controller, self.ready, self._take_over)
 
     # --- perception -----------------------------------------------------------------------------
     def perceive(self, frame: Frame):
@@ -139,7 +137,8 @@ class HeartTracking(Krupa):
         return p, T - p
 
     # --- control --------------------------------------------------------------------------------
-    def _take_over(self) -> None:
+    def _take_over(self, t: float) -> TipCompensation:
+        """Krupa's stages hand over to the compensator (a TakeOver, control/stages.py)."""
         sc, tr = self.scenario, self.scenario.tracking
         ctl = sc.controller
         normal = plane_normal(np.array(self.surface))
@@ -165,18 +164,16 @@ class HeartTracking(Krupa):
         # truth at the take-over
         self.t_ref = self.t
         self.x_ref = x
+        return TipCompensation(self.compensator, self.plant.holder, DRIVEN)
+
+    def ready(self, t: float) -> bool:
+        """The take-over: from tracking.start_s, once positioned, with a sample of the target."""
+        return t >= self.scenario.tracking.start_s and self.stages.stage == "position" and self.sample is not None
 
     def command(self) -> np.ndarray:
-        tr = self.scenario.tracking
-        if (self.compensator is None and self.t >= tr.start_s and self.controller.stage == "position"
-                and self.sample is not None):
-            self._take_over()
-        if self.compensator is None:
-            return super().command()
-        x_dot = self.compensator.command(self.t, self.tip(self.plant.q))
-        self._record_truth()
-        q_dot = np.zeros(4)
-        q_dot[DRIVEN] = damped_pinv(self.plant.holder.position_jacobian(self.plant.q)[:, DRIVEN]) @ x_dot
+        q_dot = super().command()
+        if self.compensator is not None:
+            self._record_truth()
         return q_dot
 
     # --- truth for metrics ------------------------------------------------------------------------

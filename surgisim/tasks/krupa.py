@@ -15,10 +15,11 @@ import numpy as np
 from surgisim import metrics
 from surgisim.camera.acquisition import Frame
 from surgisim.checks import check_fixed_camera, check_loop
-from surgisim.control.krupa import KrupaController, KrupaParams, Measurement
+from surgisim.control.krupa import KrupaController, KrupaLaw, KrupaParams, Measurement
 from surgisim.errors import ScenarioError
+from surgisim.parts import Measurement as PartsMeasurement
 from surgisim.fields import integer, num, vector
-from surgisim.linalg import cross3, damped_pinv, homogeneous
+from surgisim.linalg import cross3, homogeneous
 from surgisim.runner import Loop
 from surgisim.sections import FixedCamera, Instrument, Phantom, Run, Task, Timing
 from surgisim.vision.blink import BlinkDetector, BlinkParams
@@ -148,10 +149,11 @@ class Krupa(Loop):
                                                   v.max_motion_px, v.collinear_tol_px))
         ctl = sc.controller
         self.desired_px = np.array(ctl.desired_px or (self.intrinsics.cx, self.intrinsics.cy))
-        self.controller = KrupaController(KrupaParams(
+        self.stages = KrupaController(KrupaParams(
             ctl.gain, ctl.depth_gain, self.desired_px, ctl.depth_target_m, ctl.identify_rate, ctl.identify_time_s,
             ctl.identify_settle_s, ctl.retrieval_done_px, ctl.retrieval_done_hold_s, ctl.approach_mps,
             ctl.approach_max_m), np.array(ctl.jw_px_per_rad).reshape(2, 2) if ctl.jw_px_per_rad else None)
+        self.controller = KrupaLaw(self.stages, self.plant.holder, self.control_every * self.dt)
         self.blink_period = 2.0 / sc.camera.rate_hz * sc.lights.period_scale
         self.centre: Measurement | None = None
         self.depth: Measurement | None = None
@@ -234,6 +236,7 @@ class Krupa(Loop):
     # --- perception ----------------------------------------------------------------------------
     def process(self, frame: Frame) -> None:
         det = self.perceive(frame)
+        self.measurement = PartsMeasurement(frame.t, frame.encoders, {"centre": self.centre, "depth": self.depth}, det)
         if self.recorder is not None:
             self.recorder.frame(self, frame, det)
 
@@ -256,20 +259,22 @@ class Krupa(Loop):
         self.frames.append({"t": t, "group": group, "detection": det, "truth": frame.truth,
                             "centre": None if self.centre is None else self.centre.value,
                             "depth": None if self.depth is None or group == "laser" else self.depth.value,
-                            "stage": self.controller.stage})
-        if group == "laser" and self.controller.jw_hat is not None and self.scores_stability():
+                            "stage": self.stages.stage})
+        if group == "laser" and self.stages.jw_hat is not None and self.scores_stability():
             self.stability.append(self.stability_margin())
         return det
 
     # --- control ---------------------------------------------------------------------------------
     def command(self) -> np.ndarray:
-        W = self.controller.command(self.t, self.control_every * self.dt, self.centre, self.depth)
-        axis = self.controller.moving_axis
-        if axis is not None and axis not in self.jw_true_columns:  # truth, for the metrics only
+        """The controller's joint rates; the true J_w column at each identification move's start
+        (truth, for the metrics only)."""
+        q_dot = super().command()
+        axis = self.stages.moving_axis
+        if axis is not None and axis not in self.jw_true_columns:
             self.jw_true_columns[axis] = self.true_jw()[:, axis]
             if len(self.jw_true_columns) == 2:
                 self.jw_true_at_identification = np.column_stack([self.jw_true_columns[0], self.jw_true_columns[1]])
-        return damped_pinv(self.plant.holder.trocar_jacobian(self.plant.q)) @ W
+        return q_dot
 
     # --- truth for metrics -----------------------------------------------------------------------
     def true_jw(self) -> np.ndarray:
@@ -295,11 +300,11 @@ class Krupa(Loop):
 
     def stability_margin(self) -> float:
         """Smallest eigenvalue of the symmetric part of J Jhat^-1 (> 0: the loop converges)."""
-        M = self.true_jw() @ np.linalg.inv(self.controller.jw_hat)
+        M = self.true_jw() @ np.linalg.inv(self.stages.jw_hat)
         return float(np.linalg.eigvalsh((M + M.T) / 2).min())
 
     def task_metrics(self) -> dict:
-        ctl = self.controller
+        ctl = self.stages
         stages = dict((s, t) for t, s in reversed(ctl.stage_log))
         retrieval = stages.get("position", None)
         out = {"final_stage": ctl.stage, "retrieval_time_s": None if retrieval is None else retrieval - stages["retrieve"]}

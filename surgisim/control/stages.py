@@ -1,0 +1,23 @@
+"""Controllers composed in time: one runs until the next can take over (parts.py controllers).
+
+TakeOver(first, ready, start): `first` commands until ready(t) holds at a control step; then
+start(t) builds the second controller, which commands from that step on (Krupa's identify,
+retrieve and position stages, then the heart's tracking: tasks/heart.py).
+"""
+
+
+class TakeOver:
+    def __init__(self, first, ready, start):
+        self.first = first
+        self.ready = ready
+        self.start = start
+        self.second = None
+
+    @property
+    def active(self):
+        return self.first if self.second is None else self.second
+
+    def command(self, t: float, measurement, encoders):
+        if self.second is None and self.ready(t):
+            self.second = self.start(t)
+        return self.active.command(t, measurement, encoders)
