@@ -1,4 +1,6 @@
-"""Rerun recording: written without a viewer, holds the expected entities, stays small."""
+"""Rerun recording: written without a viewer, holds the expected entities, stays small, and
+does not depend on the machine's speed."""
+import collections
 
 import rerun.chunk as rc
 
@@ -37,3 +39,41 @@ def test_free_camera_recording_holds_each_run(tmp_path):
     for run, iterations in (("constant", 191), ("adaptive", 91), ("best", 69)):
         assert rows[f"/world/{run}/path"] > 0 and rows[f"/image/{run}"] > 0
         assert rows[f"/plots/error/{run}"] >= iterations  # one sample per iteration
+
+
+# --- reading a recording back ------------------------------------------------------------------
+
+def _chunks(path) -> list:
+    return list(rc.RrdReader(str(path)).stream().to_chunks())
+
+
+def test_the_recording_does_not_depend_on_the_machines_speed(tmp_path, make_sim):
+    """The same run, once with the recorder held up for 0.25 s (more than Rerun's 200 ms flush tick)
+    every tenth state, as on a loaded machine: the same chunks, the same size (within 1 %: row ids
+    and the recording's id differ)."""
+    import time
+
+    from surgisim.scenario import load
+    from surgisim.tasks import make_recorder
+
+    def record(path, hold_s):
+        recorder = make_recorder(load("endoscope_breathing"), path)
+        state, calls = recorder.state, [0]
+
+        def slow_state(sim):
+            calls[0] += 1
+            if calls[0] % 10 == 0:
+                time.sleep(hold_s)
+            state(sim)
+
+        recorder.state = slow_state
+        make_sim("endoscope_breathing", recorder=recorder).run(1.0)
+        recorder.close()
+        chunks = _chunks(path)
+        assert all(set(c.timeline_names) <= {"sim_time"} for c in chunks)   # no wall-clock log_time
+        return collections.Counter((c.entity_path, c.is_static, c.num_rows) for c in chunks), path.stat().st_size
+
+    fast, fast_bytes = record(tmp_path / "fast.rrd", 0.0)
+    slow, slow_bytes = record(tmp_path / "slow.rrd", 0.25)
+    assert slow == fast
+    assert abs(slow_bytes - fast_bytes) <= 0.01 * fast_bytes, (fast_bytes, slow_bytes)

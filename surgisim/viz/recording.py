@@ -5,7 +5,12 @@ to an .rrd file, with the task's blueprint so the viewer opens on a useful layou
 are JPEG-compressed and logged at record_image_hz. Entities: world/... in metres (z up),
 world/<camera>/image/... in pixels, plots/... Overlays from ground truth say so in their label.
 Task recorders (viz/centering.py, viz/krupa.py, ...) add their own entities.
+
+The file's content depends on the simulation only, not on how fast the machine ran it: rows are
+batched into chunks by count and size (BATCHER), never by wall time, and no wall-clock log_time
+timeline is written.
 """
+from datetime import timedelta
 from pathlib import Path
 
 import cv2
@@ -19,6 +24,11 @@ from surgisim.world.phantom import load_obj
 
 TIMELINE = "sim_time"
 JPEG_QUALITY = 80
+
+#: Chunks cut by rows and bytes only: Rerun's default also cuts every 200 ms of wall time, so a
+#: loaded machine wrote more, smaller chunks (a bigger file) of the same run. The thresholds are
+#: the viewer's own compaction limits (4096 rows, 384 KiB), so it has nothing to merge on load.
+BATCHER = dict(flush_tick=timedelta(days=365), flush_num_rows=4096, flush_num_bytes=384 * 1024)
 
 
 def common_plots() -> rrb.Vertical:
@@ -64,15 +74,18 @@ class Recording:
         self.path = Path(path)
         self.image_period = 1.0 / image_hz
         self._next_image_t: dict[str, float] = {}
-        self.rec = rr.RecordingStream("surgisim")
+        self.rec = rr.RecordingStream("surgisim", batcher_config=rr.ChunkBatcherConfig(**BATCHER))
+        self.rec.set_log_time_enabled(False)   # wall-clock stamps: only sim_time is meaningful
 
     def blueprint(self) -> rrb.Blueprint:
         raise NotImplementedError
 
     def open(self, scenario) -> None:
-        """Start writing the file, with the blueprint and the scenario's description."""
+        """Start writing the file, with the blueprint and the scenario's description, the time at
+        sim_time 0 (what start() logs over time is at 0)."""
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self.rec.save(str(self.path), default_blueprint=self.blueprint())
+        self.rec.set_time(TIMELINE, duration=0.0)
         self.rec.log("events", rr.TextLog(f"scenario {scenario.name}: {scenario.description}"), static=True)
 
     def phantom(self, phantom, wMo: np.ndarray) -> None:
