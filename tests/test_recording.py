@@ -1,11 +1,12 @@
-"""Rerun recording: written without a viewer, holds the expected entities, stays small, and
-does not depend on the machine's speed."""
+"""Rerun recording: written without a viewer, holds the expected entities, stays small, shows
+what moves, and does not depend on the machine's speed."""
 import collections
 
+import numpy as np
 import rerun.chunk as rc
 
 from surgisim.viz.centering import CenteringRecorder
-from conftest import entity_rows
+from conftest import entity_rows, record_briefly
 
 
 def test_a_10_s_recording_has_scene_images_and_plots_and_stays_under_30_mb(tmp_path, make_sim):
@@ -45,6 +46,67 @@ def test_free_camera_recording_holds_each_run(tmp_path):
 
 def _chunks(path) -> list:
     return list(rc.RrdReader(str(path)).stream().to_chunks())
+
+
+def _data_columns(chunk) -> list[str]:
+    """The component columns of a chunk ("Archetype:component")."""
+    return [f.name for f in chunk.to_record_batch().schema if (f.metadata or {}).get(b"rerun:kind") == b"data"]
+
+
+def _static(path, entity: str) -> dict:
+    """The static components of an entity: name -> the value (one row)."""
+    out = {}
+    for chunk in _chunks(path):
+        if chunk.entity_path == entity and chunk.is_static:
+            batch = chunk.to_record_batch()
+            out.update({name: batch.column(name).to_pylist()[-1] for name in _data_columns(chunk)})
+    return out
+
+
+def _series(path, entity: str, component: str) -> tuple[np.ndarray, list]:
+    """(sim_time s, values) of an entity's component over time, in time order."""
+    rows = []
+    for chunk in _chunks(path):
+        if chunk.entity_path == entity and not chunk.is_static and component in _data_columns(chunk):
+            batch = chunk.to_record_batch()
+            rows += zip([t.total_seconds() for t in batch.column("sim_time").to_pylist()],
+                        batch.column(component).to_pylist())
+    rows.sort(key=lambda row: row[0])
+    return np.array([t for t, _ in rows]), [v for _, v in rows]
+
+
+def check_nothing_hidden(path) -> None:
+    """No component is both static and over time on an entity (the static value hides the others
+    in the viewer), nor static twice (the last hides the first)."""
+    static, temporal = collections.Counter(), set()
+    for chunk in _chunks(path):
+        for name in _data_columns(chunk):
+            if chunk.is_static:
+                static[chunk.entity_path, name] += chunk.num_rows
+            else:
+                temporal.add((chunk.entity_path, name))
+    assert not set(static) & temporal, sorted(set(static) & temporal)
+    assert all(n == 1 for n in static.values()), [key for key, n in static.items() if n > 1]
+
+
+def test_the_centering_recording_hides_nothing(tmp_path, make_sim):
+    path = tmp_path / "run.rrd"
+    record_briefly(make_sim, "laparoscope_centering", path, 1.0)
+    check_nothing_hidden(path)
+
+
+def test_the_endoscope_recording_shows_the_liver_breathing(tmp_path, make_sim):
+    """The organ's pose over time (the motion starts at 3 s, ramped over 1 s), at most 25 Hz of
+    simulated time and only when it moves; nothing static hides it."""
+    path = tmp_path / "endoscope.rrd"
+    sim = record_briefly(make_sim, "endoscope_breathing", path, 5.0)
+    check_nothing_hidden(path)
+    assert "Transform3D:translation" not in _static(path, "/world/organ")
+    t, translation = _series(path, "/world/organ", "Transform3D:translation")
+    translation = np.array([v[0] for v in translation])
+    assert t[0] == 0.0 and np.all(np.diff(t) >= 1 / 25 - 1e-6)
+    assert 40 <= len(t) <= 2 + 25 * (5.0 - sim.scenario.motion.start_s)
+    assert np.ptp(translation, axis=0).max() > 1e-3  # breathing: 12 mm peak to peak
 
 
 def test_the_recording_does_not_depend_on_the_machines_speed(tmp_path, make_sim):

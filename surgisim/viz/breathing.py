@@ -25,8 +25,7 @@ class BreathingRecorder(SceneRecording):
         for name, color in (("estimated", [255, 120, 0]), ("predicted", [0, 200, 90]), ("true", [120, 120, 120])):
             rec.log(f"plots/disturbance/{name}", rr.SeriesLines(names=f"{name} d_u" + (" (truth)" if name == "true" else ""),
                                                                 colors=[color]), static=True)
-        rec.log("events", rr.TextLog(f"controller: {sim.scenario.controller.mode}, "
-                                     f"predictor: {sim.scenario.controller.predictor}"), static=True)
+        self.event(f"controller: {sim.scenario.controller.mode}, predictor: {sim.scenario.controller.predictor}")
 
     def frame(self, sim, frame, blob) -> None:
         rec = self.rec
@@ -35,8 +34,7 @@ class BreathingRecorder(SceneRecording):
         self.camera("world/camera", frame.truth["wMc"])
         self.image(IMAGE, t, frame.image)
         rec.log(f"{IMAGE}/mark", rr.Points2D([blob.uv] if blob else [], radii=3, colors=[255, 60, 0], labels="mark"))
-        wMo = sim.organ.pose(t)
-        rec.log("world/organ", rr.Transform3D(translation=wMo[:3, 3], mat3x3=wMo[:3, :3]))
+        self.organ_pose(t, sim.organ.pose(t))
         ctl = sim.controller
         if not np.isnan(ctl.d_last[0]):
             rec.log("plots/disturbance/estimated", rr.Scalars(float(ctl.d_last[0])))

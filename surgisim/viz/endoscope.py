@@ -2,7 +2,8 @@
 chain) and its camera, the tip image with the tracked patch (and the target's true pixel,
 labelled truth), the motors' setpoints, the backlash's output and its band (output +- b/2: the
 motor may move within it without moving the cables), and the residual (truth) per breathing
-period. world/... in metres (z up), the image in pixels, plots/... on the sim_time timeline.
+period; the breathing organ's pose. world/... in metres (z up), the image in pixels, plots/... on
+the sim_time timeline.
 """
 import numpy as np
 import rerun as rr
@@ -59,8 +60,10 @@ class EndoscopeRecorder(Recording):
             self._next, self._squares = self._next + self._period, []
 
     def state(self, task) -> None:
-        """Per physics step: the shape (link origins), motors, backlash output and band."""
+        """Per physics step: the shape (link origins), motors, backlash output and band; the organ's
+        pose (at most ORGAN_HZ)."""
         rec = self.rec
+        self.organ_pose(task.t, task.organ.pose(task.t))
         rec.set_time(TIMELINE, duration=task.t)
         points = [task.scene.link_frame(task.robot, j)[0] for j in sorted(task.links.values())]
         rec.log("world/endoscope", rr.LineStrips3D([[task.wMb[:3, 3], *points]], radii=0.0045, colors=[SHAPE]))

@@ -25,16 +25,14 @@ class HeartRecorder(KrupaRecorder):
         rec.log("plots/rates", rr.SeriesLines(names=["breathing", "heart"]), static=True)
         self._rest_z: float | None = None   # the target's height at rest (the task places it after start())
         tr = sim.scenario.tracking
-        rec.log("events", rr.TextLog(f"tracking: {sim.scenario.controller.mode}, predictor: {tr.predictor}, gain {tr.gain:g} /s"),
-                static=True)
+        self.event(f"tracking: {sim.scenario.controller.mode}, predictor: {tr.predictor}, gain {tr.gain:g} /s")
 
     def frame(self, sim, frame, detection) -> None:
         super().frame(sim, frame, detection)
         rec, t = self.rec, frame.step * sim.dt
         if self._rest_z is None:
             self._rest_z = float(sim.true_target(0.0)[2])
-        wMo = sim.organ.pose(t)
-        rec.log("world/organ", rr.Transform3D(translation=wMo[:3, 3], mat3x3=wMo[:3, :3]))
+        self.organ_pose(t, sim.organ.pose(t))
         rec.log("plots/target/true", rr.Scalars(1e3 * float(sim.true_target(t)[2] - self._rest_z)))
         comp = sim.compensator
         if comp is None or not sim.track or sim.measured is None or sim.measured[0] != t:

@@ -8,7 +8,8 @@ Task recorders (viz/centering.py, viz/krupa.py, ...) add their own entities.
 
 The file's content depends on the simulation only, not on how fast the machine ran it: rows are
 batched into chunks by count and size (BATCHER), never by wall time, and no wall-clock log_time
-timeline is written.
+timeline is written. Nothing is logged static on an entity that also changes over time (static
+data would hide it in the viewer): the organ's pose and the events are logged at sim_time 0.
 """
 from datetime import timedelta
 from pathlib import Path
@@ -24,6 +25,7 @@ from surgisim.world.phantom import load_obj
 
 TIMELINE = "sim_time"
 JPEG_QUALITY = 80
+ORGAN_HZ = 25.0           # the organ's pose in 3D, in simulated time (its motion is breathing, a heartbeat)
 
 #: Chunks cut by rows and bytes only: Rerun's default also cuts every 200 ms of wall time, so a
 #: loaded machine wrote more, smaller chunks (a bigger file) of the same run. The thresholds are
@@ -56,9 +58,11 @@ def scene_blueprint(camera_name: str, image: str, plots: list, holder: bool = Tr
     )
 
 
-def _log_mesh(rec: rr.RecordingStream, entity: str, obj: Path, texture: Path, wMo: np.ndarray) -> None:
+def _log_mesh(rec: rr.RecordingStream, entity: str, obj: Path, texture: Path, wMo: np.ndarray, static: bool) -> None:
+    """The mesh (static) posed by wMo: static, or at the current time for a body that moves later
+    (a static pose would hide the poses logged over time)."""
     mesh = load_obj(obj, texture)
-    rec.log(entity, rr.Transform3D(translation=wMo[:3, 3], mat3x3=wMo[:3, :3]), static=True)
+    rec.log(entity, rr.Transform3D(translation=wMo[:3, 3], mat3x3=wMo[:3, :3]), static=static)
     # OBJ's v runs up from the texture's bottom row; Rerun's runs down from its top row.
     rec.log(entity, rr.Mesh3D(vertex_positions=mesh.vertices, triangle_indices=mesh.triangles,
                               vertex_texcoords=np.column_stack([mesh.uv[:, 0], 1.0 - mesh.uv[:, 1]]),
@@ -74,6 +78,7 @@ class Recording:
         self.path = Path(path)
         self.image_period = 1.0 / image_hz
         self._next_image_t: dict[str, float] = {}
+        self._next_organ_t, self._organ_logged = 0.0, None
         self.rec = rr.RecordingStream("surgisim", batcher_config=rr.ChunkBatcherConfig(**BATCHER))
         self.rec.set_log_time_enabled(False)   # wall-clock stamps: only sim_time is meaningful
 
@@ -86,14 +91,32 @@ class Recording:
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self.rec.save(str(self.path), default_blueprint=self.blueprint())
         self.rec.set_time(TIMELINE, duration=0.0)
-        self.rec.log("events", rr.TextLog(f"scenario {scenario.name}: {scenario.description}"), static=True)
+        self.event(f"scenario {scenario.name}: {scenario.description}")
+
+    def event(self, text: str, level=rr.TextLogLevel.INFO) -> None:
+        """A line of the events log at the current time (never static: a second static line would
+        replace the first)."""
+        self.rec.log("events", rr.TextLog(text, level=level))
 
     def phantom(self, phantom, wMo: np.ndarray) -> None:
-        """The world's axes (z up) and the organ and cavity meshes of a [phantom] table, posed by wMo."""
+        """The world's axes (z up) and the organ and cavity meshes of a [phantom] table, posed by wMo:
+        the cavity's pose static, the organ's at the current time (organ_pose moves it)."""
         rec = self.rec
         rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
-        _log_mesh(rec, "world/organ", resolve(phantom.organ_mesh), resolve(phantom.organ_texture), wMo)
-        _log_mesh(rec, "world/cavity", resolve(phantom.cavity_mesh), resolve(phantom.cavity_texture), wMo)
+        _log_mesh(rec, "world/organ", resolve(phantom.organ_mesh), resolve(phantom.organ_texture), wMo, static=False)
+        self._organ_logged = np.array(wMo)
+        _log_mesh(rec, "world/cavity", resolve(phantom.cavity_mesh), resolve(phantom.cavity_texture), wMo,
+                  static=True)
+
+    def organ_pose(self, t: float, wMo: np.ndarray) -> None:
+        """The organ's pose wMo at time t: at most ORGAN_HZ (simulated time), when it has moved."""
+        if t + 1e-9 < self._next_organ_t:
+            return
+        if self._organ_logged is not None and np.array_equal(wMo, self._organ_logged):
+            return
+        self._next_organ_t, self._organ_logged = t + 1.0 / ORGAN_HZ, np.array(wMo)
+        self.rec.set_time(TIMELINE, duration=t)
+        self.rec.log("world/organ", rr.Transform3D(translation=wMo[:3, 3], mat3x3=wMo[:3, :3]))
 
     def pinhole(self, entity: str, K, plane_distance: float = 0.02) -> None:
         """Static intrinsics K (camera.model.Intrinsics) of a camera image entity (its frustum in 3D)."""
