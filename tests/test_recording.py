@@ -89,10 +89,26 @@ def check_nothing_hidden(path) -> None:
     assert all(n == 1 for n in static.values()), [key for key, n in static.items() if n > 1]
 
 
-def test_the_centering_recording_hides_nothing(tmp_path, make_sim):
+def check_series_colours(path) -> None:
+    """Every plot with several series gives each its own colour."""
+    for entity in {chunk.entity_path for chunk in _chunks(path) if chunk.entity_path.startswith("/plots")}:
+        style = _static(path, entity)
+        for kind in ("SeriesLines", "SeriesPoints"):
+            names = style.get(f"{kind}:names") or []
+            if len(names) > 1:
+                colours = style.get(f"{kind}:colors") or []
+                assert len(colours) == len(names) and len(set(colours)) == len(names), (entity, names, colours)
+
+
+def test_the_centering_recording_hides_nothing_and_colours_each_joint(tmp_path, make_sim):
     path = tmp_path / "run.rrd"
     record_briefly(make_sim, "laparoscope_centering", path, 1.0)
     check_nothing_hidden(path)
+    check_series_colours(path)
+    for entity in ("/plots/joints/q", "/plots/joints/qdot"):
+        assert len(set(_static(path, entity)["SeriesLines:colors"])) == 4, entity
+    assert (_static(path, "/plots/joints/q")["SeriesLines:colors"]
+            == _static(path, "/plots/joints/qdot")["SeriesLines:colors"])
 
 
 def test_the_endoscope_recording_shows_the_liver_breathing(tmp_path, make_sim):
@@ -101,6 +117,7 @@ def test_the_endoscope_recording_shows_the_liver_breathing(tmp_path, make_sim):
     path = tmp_path / "endoscope.rrd"
     sim = record_briefly(make_sim, "endoscope_breathing", path, 5.0)
     check_nothing_hidden(path)
+    check_series_colours(path)
     assert "Transform3D:translation" not in _static(path, "/world/organ")
     t, translation = _series(path, "/world/organ", "Transform3D:translation")
     translation = np.array([v[0] for v in translation])

@@ -11,7 +11,7 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
-from surgisim.viz.recording import TIMELINE, Recording, scene_blueprint
+from surgisim.viz.recording import TIMELINE, Recording, scene_blueprint, series_colors
 
 IMAGE = "world/camera/image"
 MEASURED, TRUE, DESIRED, AXIS = [255, 140, 0], [200, 200, 200], [0, 160, 255], [255, 230, 0]
@@ -47,7 +47,7 @@ class BerryRecorder(Recording):
             rec.log(f"plots/{plot}/measured", rr.SeriesLines(names="measured", colors=[MEASURED]), static=True)
             rec.log(f"plots/{plot}/true", rr.SeriesLines(names="true (truth)", colors=[TRUE]), static=True)
         rec.log("plots/twist", rr.SeriesLines(names=["v_x m/s", "v_y m/s", "v_z m/s", "w_x rad/s", "w_y rad/s",
-                                                     "w_z rad/s"]), static=True)
+                                                     "w_z rad/s"], colors=series_colors(6)), static=True)
         self._path: list = []
         self._status = None
         self._travelling = False

@@ -9,7 +9,7 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
-from surgisim.viz.recording import TIMELINE, Recording, scene_blueprint
+from surgisim.viz.recording import TIMELINE, Recording, scene_blueprint, series_colors, tint
 
 IMAGE = "world/camera/image"
 MEASURED, TRUE, SHAPE = [255, 140, 0], [200, 200, 200], [60, 60, 70]
@@ -29,10 +29,15 @@ class EndoscopeRecorder(Recording):
         self.phantom(sc.phantom, task.wMo)
         self.pinhole(IMAGE, task.intrinsics)
         names = [f"motor {i} {what}" for i in (1, 2) for what in ("setpoint", "backlash output", "band -", "band +")]
-        rec.log("plots/motors", rr.SeriesLines(names=names), static=True)
-        rec.log("plots/error", rr.SeriesLines(names=["u measured", "v measured", "u true (truth)", "v true (truth)"]),
+        # per motor one hue: the setpoint darker, the output itself, the band's edges lighter
+        colors = [shade for c in series_colors(2)
+                  for shade in ([int(0.6 * v) for v in c], c, tint(c, 0.5), tint(c, 0.6))]
+        rec.log("plots/motors", rr.SeriesLines(names=names, colors=colors), static=True)
+        u, v = series_colors(2)
+        rec.log("plots/error", rr.SeriesLines(names=["u measured", "v measured", "u true (truth)", "v true (truth)"],
+                                              colors=[u, v, tint(u, 0.55), tint(v, 0.55)]), static=True)
+        rec.log("plots/period_residual", rr.SeriesPoints(names="per period", marker_sizes=4.0, colors=[u]),
                 static=True)
-        rec.log("plots/period_residual", rr.SeriesPoints(names="per period", marker_sizes=4.0), static=True)
         mo = sc.motion
         self._period, self._next = 1.0 / mo.breathing_hz, mo.start_s + mo.ramp_s + 1.0 / mo.breathing_hz
         self._squares: list = []

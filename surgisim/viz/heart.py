@@ -6,7 +6,7 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from surgisim.viz.krupa import KrupaRecorder
-from surgisim.viz.recording import TIMELINE
+from surgisim.viz.recording import TIMELINE, series_colors
 
 
 class HeartRecorder(KrupaRecorder):
@@ -22,7 +22,7 @@ class HeartRecorder(KrupaRecorder):
             rec.log(f"plots/target/{name}", rr.SeriesLines(names=f"{name}" + (" (truth)" if name == "true" else ""),
                                                            colors=[color]), static=True)
         rec.log("plots/residual", rr.SeriesLines(names="|tip - target| change since the take-over (truth)"), static=True)
-        rec.log("plots/rates", rr.SeriesLines(names=["breathing", "heart"]), static=True)
+        rec.log("plots/rates", rr.SeriesLines(names=["breathing", "heart"], colors=series_colors(2)), static=True)
         self._rest_z: float | None = None   # the target's height at rest (the task places it after start())
         tr = sim.scenario.tracking
         self.event(f"tracking: {sim.scenario.controller.mode}, predictor: {tr.predictor}, gain {tr.gain:g} /s")

@@ -7,7 +7,7 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from surgisim.control.krupa import STAGES
-from surgisim.viz.recording import TIMELINE, SceneRecording, common_plots
+from surgisim.viz.recording import TIMELINE, SceneRecording, common_plots, series_colors
 
 GROUP_COLOURS = {"laser": [0, 255, 120], "led": [255, 220, 0]}
 
@@ -57,9 +57,10 @@ class KrupaRecorder(SceneRecording):
         rec.log("plots/depth/estimate", rr.SeriesLines(names="cross-ratio estimate", colors=[255, 120, 0]), static=True)
         rec.log("plots/depth/true", rr.SeriesLines(names="true (truth)", colors=[120, 120, 120]), static=True)
         rec.log("plots/depth/target", rr.SeriesLines(names="target", colors=[0, 160, 255]), static=True)
-        rec.log("plots/jw/estimate", rr.SeriesPoints(names=["J11", "J12", "J21", "J22"]), static=True)
-        rec.log("plots/jw/true", rr.SeriesLines(names=["J11 (truth)", "J12 (truth)", "J21 (truth)", "J22 (truth)"]),
-                static=True)
+        jw = series_colors(4)   # an entry's estimate (points) and truth (line) in one colour
+        rec.log("plots/jw/estimate", rr.SeriesPoints(names=["J11", "J12", "J21", "J22"], colors=jw), static=True)
+        rec.log("plots/jw/true", rr.SeriesLines(names=["J11 (truth)", "J12 (truth)", "J21 (truth)", "J22 (truth)"],
+                                                colors=jw), static=True)
         rec.log("plots/stability", rr.SeriesLines(names="min eig sym(J Jhat^-1) (truth; > 0 converges)"),
                 static=True)
         rec.log("plots/lights/laser", rr.SeriesLines(names="laser level", colors=GROUP_COLOURS["laser"]), static=True)

@@ -32,6 +32,22 @@ ORGAN_HZ = 25.0           # the organ's pose in 3D, in simulated time (its motio
 #: the viewer's own compaction limits (4096 rows, 384 KiB), so it has nothing to merge on load.
 BATCHER = dict(flush_tick=timedelta(days=365), flush_num_rows=4096, flush_num_bytes=384 * 1024)
 
+#: Series colours (Tableau 10): a plot's series each get their own, in this order.
+PALETTE = ([31, 119, 180], [255, 127, 14], [44, 160, 44], [214, 39, 40], [148, 103, 189], [140, 86, 75],
+           [227, 119, 194], [127, 127, 127], [188, 189, 34], [23, 190, 207])
+
+
+def series_colors(n: int) -> list:
+    """n distinct colours, one per series of a plot."""
+    if n > len(PALETTE):
+        raise ValueError(f"{n} series: the palette has {len(PALETTE)} colours")
+    return [list(c) for c in PALETTE[:n]]
+
+
+def tint(color, amount: float) -> list:
+    """The colour blended towards white by amount (0: itself, 1: white)."""
+    return [int(round(c + amount * (255 - c))) for c in color]
+
 
 def common_plots() -> rrb.Vertical:
     """Joint and fulcrum plots, shared by the tasks' blueprints."""
@@ -151,8 +167,9 @@ class SceneRecording(Recording):
         self.phantom(sc.phantom, sim.wMo)
         rec.log("world/trocar", rr.Points3D([sim.wMt[:3, 3]], radii=0.004, colors=[90, 90, 110], labels="trocar"),
                 static=True)
-        rec.log("plots/joints/q", rr.SeriesLines(names=[f"{j} (rad|m)" for j in JOINTS]), static=True)
-        rec.log("plots/joints/qdot", rr.SeriesLines(names=[f"{j} rate" for j in JOINTS]), static=True)
+        joints = series_colors(len(JOINTS))   # a joint has the same colour in both plots
+        rec.log("plots/joints/q", rr.SeriesLines(names=[f"{j} (rad|m)" for j in JOINTS], colors=joints), static=True)
+        rec.log("plots/joints/qdot", rr.SeriesLines(names=[f"{j} rate" for j in JOINTS], colors=joints), static=True)
         rec.log("plots/fulcrum_error", rr.SeriesLines(names="trocar to shaft axis (m)"), static=True)
 
     def state(self, sim) -> None:
