@@ -109,6 +109,28 @@ def test_the_centering_recording_hides_nothing_and_colours_each_joint(tmp_path, 
         assert len(set(_static(path, entity)["SeriesLines:colors"])) == 4, entity
     assert (_static(path, "/plots/joints/q")["SeriesLines:colors"]
             == _static(path, "/plots/joints/qdot")["SeriesLines:colors"])
+    # the fulcrum holder's error is rounding (~1e-17 m): a flat 0 in the plot, in micrometres
+    t, error = _series(path, "/plots/fulcrum_error", "Scalars:scalars")
+    assert len(t) >= 50 and all(v == [0.0] for v in error)
+    assert "µm" in _static(path, "/plots/fulcrum_error")["SeriesLines:names"][0]
+
+
+def test_a_fulcrum_error_above_the_floor_is_plotted_in_micrometres(tmp_path):
+    """A holder that does leave the fulcrum: its error shows, in µm; rounding below the floor is 0."""
+    from types import SimpleNamespace
+
+    from surgisim.viz.recording import FULCRUM_FLOOR_M, SceneRecording
+
+    path = tmp_path / "fulcrum.rrd"
+    recorder = SceneRecording(path, 25.0)
+    recorder.rec.save(str(path))
+    scene = SimpleNamespace(link_frame=lambda robot, link: (np.zeros(3), np.eye(3)))
+    for t, error in ((0.0, 3e-17), (0.02, 2.5e-6), (0.04, 0.5 * FULCRUM_FLOOR_M)):
+        recorder.state(SimpleNamespace(t=t, q=np.zeros(4), qdot=np.zeros(4), fulcrum_now=error, scene=scene,
+                                       robot=0, shaft_link=0))
+    recorder.close()
+    _, error = _series(path, "/plots/fulcrum_error", "Scalars:scalars")
+    assert error == [[0.0], [2.5], [0.0]]
 
 
 def test_the_endoscope_recording_shows_the_liver_breathing(tmp_path, make_sim):

@@ -26,6 +26,7 @@ from surgisim.world.phantom import load_obj
 TIMELINE = "sim_time"
 JPEG_QUALITY = 80
 ORGAN_HZ = 25.0           # the organ's pose in 3D, in simulated time (its motion is breathing, a heartbeat)
+FULCRUM_FLOOR_M = 1e-9    # fulcrum errors below this are float rounding (the holder's axes meet at the trocar)
 
 #: Chunks cut by rows and bytes only: Rerun's default also cuts every 200 ms of wall time, so a
 #: loaded machine wrote more, smaller chunks (a bigger file) of the same run. The thresholds are
@@ -54,7 +55,7 @@ def common_plots() -> rrb.Vertical:
     return rrb.Vertical(
         rrb.TimeSeriesView(name="Joint positions", origin="plots/joints/q"),
         rrb.TimeSeriesView(name="Joint rates", origin="plots/joints/qdot"),
-        rrb.TimeSeriesView(name="Fulcrum error (m)", origin="plots/fulcrum_error"),
+        rrb.TimeSeriesView(name="Fulcrum error (µm)", origin="plots/fulcrum_error"),
     )
 
 
@@ -170,14 +171,21 @@ class SceneRecording(Recording):
         joints = series_colors(len(JOINTS))   # a joint has the same colour in both plots
         rec.log("plots/joints/q", rr.SeriesLines(names=[f"{j} (rad|m)" for j in JOINTS], colors=joints), static=True)
         rec.log("plots/joints/qdot", rr.SeriesLines(names=[f"{j} rate" for j in JOINTS], colors=joints), static=True)
-        rec.log("plots/fulcrum_error", rr.SeriesLines(names="trocar to shaft axis (m)"), static=True)
+        rec.log("plots/fulcrum_error", rr.SeriesLines(names=f"trocar to shaft axis (µm; 0 below "
+                                                            f"{FULCRUM_FLOOR_M * 1e9:g} nm: rounding)",
+                                                      colors=[PALETTE[3]]), static=True)
 
     def state(self, sim) -> None:
-        """Per control step: joints (rad, m), joint rates, fulcrum error, the holder's shaft."""
+        """Per control step: joints (rad, m), joint rates, fulcrum error (µm), the holder's shaft.
+
+        The holder's axes all pass through the trocar, so its fulcrum error is float rounding
+        (about 1e-17 m), which a plot in metres drew as spikes: below FULCRUM_FLOOR_M it is drawn
+        as 0, above it (a holder that does leave the fulcrum) as it is."""
         rec = self.rec
         rec.set_time(TIMELINE, duration=sim.t)
         rec.log("plots/joints/q", rr.Scalars(sim.q))
         rec.log("plots/joints/qdot", rr.Scalars(sim.qdot))
-        rec.log("plots/fulcrum_error", rr.Scalars(sim.fulcrum_now))
+        error = float(sim.fulcrum_now)
+        rec.log("plots/fulcrum_error", rr.Scalars(1e6 * error if error >= FULCRUM_FLOOR_M else 0.0))
         tip, R = sim.scene.link_frame(sim.robot, sim.shaft_link)
         rec.log("world/shaft", rr.LineStrips3D([[tip - 0.25 * R[:, 2], tip]], radii=0.003, colors=[180, 180, 190]))
