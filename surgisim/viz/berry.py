@@ -103,7 +103,7 @@ class BerryRecorder(Recording):
         """Per control step: the twist commanded (camera frame), and when travel starts."""
         rec = self.rec
         rec.set_time(TIMELINE, duration=task.t)
-        rec.log("plots/twist", rr.Scalars(task.twist))
+        rec.log("plots/twist", rr.Scalars(task.plant.twist))
         if task.travelling and not self._travelling:
             rec.log("events", rr.TextLog("navigation on: travelling around the object"))
             self._travelling = True

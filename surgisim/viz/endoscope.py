@@ -70,8 +70,8 @@ class EndoscopeRecorder(Recording):
         rec = self.rec
         self.organ_pose(task.t, task.organ.pose(task.t))
         rec.set_time(TIMELINE, duration=task.t)
-        points = [task.scene.link_frame(task.robot, j)[0] for j in sorted(task.links.values())]
-        rec.log("world/endoscope", rr.LineStrips3D([[task.wMb[:3, 3], *points]], radii=0.0045, colors=[SHAPE]))
-        y, half = task.drive.backlash.output, task.params.backlash / 2
-        rec.log("plots/motors", rr.Scalars([v for i in range(2) for v in (task.motors[i], y[i], y[i] - half,
+        points = [task.scene.link_frame(task.plant.robot, j)[0] for j in sorted(task.plant.links.values())]
+        rec.log("world/endoscope", rr.LineStrips3D([[task.plant.wMb[:3, 3], *points]], radii=0.0045, colors=[SHAPE]))
+        y, half = task.plant.drive.backlash.output, task.plant.params.backlash / 2
+        rec.log("plots/motors", rr.Scalars([v for i in range(2) for v in (task.plant.motors[i], y[i], y[i] - half,
                                                                            y[i] + half)]))

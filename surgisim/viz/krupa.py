@@ -106,9 +106,9 @@ class KrupaRecorder(SceneRecording):
             rec.log("plots/depth/target", rr.Scalars(sim.scenario.controller.depth_target_m))
         if truth["depth_m"] is not None:
             rec.log("plots/depth/true", rr.Scalars(truth["depth_m"]))
-        if not self._jw_logged and sim.controller.jw_hat is not None:
-            rec.log("plots/jw/estimate", rr.Scalars(sim.controller.jw_hat.reshape(-1)))
-            text = f"J_w used {np.round(sim.controller.jw_hat, 1).tolist()}"
+        if not self._jw_logged and sim.stages.jw_hat is not None:
+            rec.log("plots/jw/estimate", rr.Scalars(sim.stages.jw_hat.reshape(-1)))
+            text = f"J_w used {np.round(sim.stages.jw_hat, 1).tolist()}"
             if sim.jw_true_at_identification is not None:
                 rec.log("plots/jw/true", rr.Scalars(sim.jw_true_at_identification.reshape(-1)))
                 text += f", true {np.round(sim.jw_true_at_identification, 1).tolist()} (truth, at each move's start)"

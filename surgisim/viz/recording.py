@@ -166,7 +166,7 @@ class SceneRecording(Recording):
         rec, sc = self.rec, sim.scenario
         self.open(sc)
         self.phantom(sc.phantom, sim.wMo)
-        rec.log("world/trocar", rr.Points3D([sim.wMt[:3, 3]], radii=0.004, colors=[90, 90, 110], labels="trocar"),
+        rec.log("world/trocar", rr.Points3D([sim.plant.wMt[:3, 3]], radii=0.004, colors=[90, 90, 110], labels="trocar"),
                 static=True)
         joints = series_colors(len(JOINTS))   # a joint has the same colour in both plots
         rec.log("plots/joints/q", rr.SeriesLines(names=[f"{j} (rad|m)" for j in JOINTS], colors=joints), static=True)
@@ -183,9 +183,9 @@ class SceneRecording(Recording):
         as 0, above it (a holder that does leave the fulcrum) as it is."""
         rec = self.rec
         rec.set_time(TIMELINE, duration=sim.t)
-        rec.log("plots/joints/q", rr.Scalars(sim.q))
-        rec.log("plots/joints/qdot", rr.Scalars(sim.qdot))
-        error = float(sim.fulcrum_now)
+        rec.log("plots/joints/q", rr.Scalars(sim.plant.q))
+        rec.log("plots/joints/qdot", rr.Scalars(sim.plant.qdot))
+        error = float(sim.plant.fulcrum_now)
         rec.log("plots/fulcrum_error", rr.Scalars(1e6 * error if error >= FULCRUM_FLOOR_M else 0.0))
-        tip, R = sim.scene.link_frame(sim.robot, sim.shaft_link)
+        tip, R = sim.scene.link_frame(sim.plant.robot, sim.plant.shaft_link)
         rec.log("world/shaft", rr.LineStrips3D([[tip - 0.25 * R[:, 2], tip]], radii=0.003, colors=[180, 180, 190]))
