@@ -19,7 +19,7 @@ scenario = from_tables({
     "phantom": {"highlights": streaks},
     "controller": {"dof": 4, "gain": 2.5},
     "run": {"duration_s": 4.0},
-    "expect": {"final_error_px": "< 0.5", "features_lost_frames": "== 0"},
+    "expect": {"final_error_px": "< 0.5", "settling_time_s": "< 3", "features_lost_frames": "== 0"},
 }, name="scripted_centering")
 
 if __name__ == "__main__":

@@ -121,6 +121,7 @@ MEANINGS = {
         "physics_dt_s": ("s", "physics step; rates and delays are whole numbers of it"),
         "seed": ("", "draws the image noise, the motion and its variability"),
         "record_image_hz": ("Hz", "rate of the images in a recording"),
+        "observers": ("", "observers of the user's own, \"package.module:Class\" each (surgisim/parts.py); their METRICS join the task's"),
     },
     "Lights": {
         "period_scale": ("camera periods", "length of a blink period (1: in step with the frames)"),
@@ -263,6 +264,7 @@ MEANINGS = {
         "duration_s": ("s", "simulated time"),
         "seed": ("", "draws the image noise"),
         "record_image_hz": ("Hz", "rate of the images in a recording"),
+        "observers": ("", "observers of the user's own, \"package.module:Class\" each (surgisim/parts.py); their METRICS join the task's"),
     },
     "FlexibleScope": {
         "urdf": ("", "the endoscope's URDF"),
@@ -363,6 +365,8 @@ def allowed(meta: dict) -> str:
         return what + (f", each {each}" if each else "") + (", or []" if meta["allow_empty"] else "")
     if kind == "rows":
         return f"rows of {meta['width']} numbers"
+    if kind == "names":
+        return "a list of strings"
     return {"path": "a file" + (', or ""' if meta.get("allow_empty") else ""), "image": "an image file"}[kind]
 
 

@@ -1,4 +1,6 @@
-"""Run metrics from the recorded history; all from ground truth, none fed back to control.
+"""Helpers for the run metrics the tasks compute from their history (each task's METRICS lists
+its own; most come from ground truth, a few from what vision or the controller reported, such as
+features_lost_frames or final_stage); none is fed back to control.
 
 Image errors are in pixels (true spot projected by the true camera, minus the desired pixel).
 """

@@ -27,7 +27,7 @@ def test_scenario_meets_its_criteria(krupa_run):
     assert not failed, (failed, m)
     assert m["final_error_px"] < 1 and m["depth_error_mm"] < 1 and m["final_depth_error_mm"] < 1
     assert m["jw_stable"] and m["detection_precision"] >= 0.99 and m["detection_recall"] >= 0.98
-    assert sim.controller.stage == "position" and m["retrieval_time_s"] > 0
+    assert sim.stages.stage == "position" and m["retrieval_time_s"] > 0
 
 
 def test_open_loop_jw_is_within_10_percent_of_the_true_jacobian(krupa_run):
@@ -93,7 +93,7 @@ def test_cross_ratio_depth_matches_truth(krupa_run, depth_mm):
     done, _ = krupa_run
     q = done.plant.q.copy()
     q[2] += done.true_depth() - depth_mm / 1e3
-    jw = done.controller.jw_hat.reshape(-1).tolist()
+    jw = done.stages.jw_hat.reshape(-1).tolist()
     sim = make_simulation(load("krupa_retrieval", (f"instrument.q0={q.tolist()}", f"controller.jw_px_per_rad={jw}",
                                                    "controller.gain=0", "controller.depth_gain=0")))
     sim.run(0.3)
@@ -109,7 +109,7 @@ def test_at_5_mm_the_occluded_pattern_is_reported_lost_not_guessed(krupa_run):
     q = done.plant.q.copy()
     q[2] += done.true_depth() - 0.005
     sim = make_simulation(load("krupa_retrieval", (f"instrument.q0={q.tolist()}",
-                                                   f"controller.jw_px_per_rad={done.controller.jw_hat.reshape(-1).tolist()}",
+                                                   f"controller.jw_px_per_rad={done.stages.jw_hat.reshape(-1).tolist()}",
                                                    "controller.gain=0", "controller.depth_gain=0")))
     sim.run(0.3)
     laser = [f for f in sim.frames[2:] if f["group"] == "laser"]
@@ -151,7 +151,7 @@ def test_a_slightly_slow_blink_clock_gives_lost_features_not_wrong_ones_and_hold
     """A blink clock 2% slow: in some frames the pulses miss the exposures, in others they light
     them partly. J_w given, so every move is closed-loop."""
     done, _ = krupa_run
-    jw = done.controller.jw_hat.reshape(-1).tolist()
+    jw = done.stages.jw_hat.reshape(-1).tolist()
     sim = make_simulation(load("krupa_retrieval", ("lights.period_scale=1.02", f"controller.jw_px_per_rad={jw}")))
     held = moved = 0
     for _ in range(int(3.0 / sim.dt)):
@@ -189,3 +189,15 @@ def test_an_instrument_urdf_without_fibres_is_refused():
 
     with pytest.raises(ScenarioError, match=r"instrument.urdf: expected links fibre_0.*missing"):
         make_simulation(load("krupa_retrieval", ("instrument.urdf='robots/laparoscope_holder.urdf'",)))
+
+
+def test_the_true_jw_leaves_the_simulated_robot_where_it_is(krupa_run, monkeypatch):
+    """Truth finite differences use the holder's model, not the PyBullet robot: no joint is set
+    while J_w is measured, and the beams from the model's fibre frames are PyBullet's."""
+    sim, _ = krupa_run
+    moved = []
+    monkeypatch.setattr(sim.scene, "set_joints", lambda *args: moved.append(args))
+    J = sim.true_jw()
+    assert not moved and np.all(np.isfinite(J)) and np.abs(np.linalg.det(J)) > 0
+    for (o_model, d_model), (o_bullet, d_bullet) in zip(sim._fibre_rays(sim.plant.q), sim._fibre_rays()):
+        assert np.linalg.norm(o_model - o_bullet) < 1e-9 and np.linalg.norm(d_model - d_bullet) < 1e-9

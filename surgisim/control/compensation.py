@@ -27,9 +27,7 @@ and the depth on alternate frames).
               Why the backward difference and not the model's rate (the derivative of d_hat at
               the filter's state): the filter's corrections move the goal too, and left to the
               feedback they make the tip trail the goal by their sum (heart_tracking, its
-              measurements replayed: 0.41 mm of tip-to-goal error, mostly below 1 Hz, against
-              0.2 mm of prediction error; residual ratio 0.095 with the model's rate, 0.052 with
-              the goal's, same drives).
+              measurements replayed: docs/tasks/heart.md, "Design notes").
 Hand-back: in predictive mode, while a row's predictor is not locked on its rhythm (its
 trackers' lock, prediction/period.py: at the start, after a change of rate, on an octave
 ambiguity), the law is feedback's; unlocked_s counts that time.

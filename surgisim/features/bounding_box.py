@@ -59,8 +59,8 @@ def bounding_box_from_mask(mask: np.ndarray, intr: Intrinsics, beta: float) -> B
 
     The extremes of a pixel set are vertices of its outer contours (cv2.findContours keeps the
     ends of straight runs), so only those are searched. Pixel centres lie inside the object's
-    outline, so L_L reads short of the outline's (measured 0.9-2.3 px at 640x480,
-    tests/test_features_berry.py), a bias that s and s* share; the centre is within 0.7 px."""
+    outline, so L_L reads short of the outline's (tests/test_features_berry.py; the
+    measured range in docs/tasks/berry.md), a bias that s and s* share."""
     contours, _ = cv2.findContours(np.asarray(mask, dtype=np.uint8), cv2.RETR_EXTERNAL,
                                    cv2.CHAIN_APPROX_SIMPLE)
     if not contours:

@@ -51,6 +51,11 @@ class FulcrumHolder:
         pin.framesForwardKinematics(self.model, self.data, q)
         return self.wMt @ self.data.oMf[self.tool_id].homogeneous
 
+    def frame_pose(self, frame: str, q: np.ndarray) -> np.ndarray:
+        """4x4 pose of any URDF frame (a link) in the world at joints q."""
+        pin.framesForwardKinematics(self.model, self.data, q)
+        return self.wMt @ self.data.oMf[self.model.getFrameId(frame)].homogeneous
+
     def jacobians(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(J_tool, J_op) at q, from one Pinocchio pass.
 

@@ -11,8 +11,8 @@ disturbance it learns from is the measured pixel minus J (q - q0), never the org
 Its lead (from a command to the joints' response) is what the controller knows of its own loop:
 the compute delay plus the drives' time constant it believes (controller.time_constant_s).
 
-Ground truth, for metrics only (after settle_s: the motion's start plus 3 nominal breathing
-periods): the mark's true pixel against the goal (residual), its pixel seen from the start pose
+Ground truth, for metrics only (after settle_s: the motion's start and ramp plus 3 periods of
+the motion's breathing rate): the mark's true pixel against the goal (residual), its pixel seen from the start pose
 (the disturbance: where it would be with the controller off), both in mm too (in the camera
 frame, across the line of sight at the mark's depth), and the predictor's estimate of the
 disturbance at its horizon against the true one.

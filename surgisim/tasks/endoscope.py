@@ -242,7 +242,7 @@ class Endoscope(Loop):
         return float(np.linalg.norm(chain - exact[:3, 3]))
 
     def period_metrics(self, t: np.ndarray, residual: np.ndarray, disturbance: np.ndarray) -> dict:
-        """Per whole breathing period of the motion's nominal rate from motion.start_s: residual RMS
+        """Per whole breathing period of the motion's nominal rate from the ramp's end: residual RMS
         (px) and its ratio to the disturbance's RMS about its mean."""
         mo = self.scenario.motion
         period, start = 1.0 / mo.breathing_hz, mo.start_s + mo.ramp_s

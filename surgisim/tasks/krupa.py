@@ -168,9 +168,11 @@ class Krupa(Loop):
         return self.wMc
 
     # --- the world at an exposure -------------------------------------------------------------
-    def _fibre_rays(self) -> list:
-        """(origin, unit direction) of each beam in the world, from the fibre links (truth)."""
-        return [(M[:3, 3] + 5e-4 * M[:3, 2], M[:3, 2]) for M in (self.plant.link_pose(f) for f in FIBRES)]
+    def _fibre_rays(self, q: np.ndarray | None = None) -> list:
+        """(origin, unit direction) of each beam in the world (truth): from PyBullet's fibre links
+        as the robot is posed, or from the holder's model at joints q."""
+        poses = (self.plant.link_pose(f) if q is None else self.plant.holder.frame_pose(f, q) for f in FIBRES)
+        return [(M[:3, 3] + 5e-4 * M[:3, 2], M[:3, 2]) for M in poses]
 
     def _cast_fibres(self, level: float) -> list:
         """Cast and draw the four spots at this brightness; their world points (None: no hit)."""
@@ -279,19 +281,18 @@ class Krupa(Loop):
     # --- truth for metrics -----------------------------------------------------------------------
     def true_jw(self) -> np.ndarray:
         """True J_w (px/rad: spot-centre image motion per rotation about the trocar's x, y) by
-        central differences of the true spot centre, beams cast without drawing; the robot is put
-        back where it was."""
+        central differences of the true spot centre, beams cast without drawing from the holder's
+        model at the displaced joints: the simulated robot does not move."""
         q0 = self.plant.q.copy()
         Jt_inv = np.linalg.inv(self.plant.holder.trocar_jacobian(q0))
         columns = []
         for axis in range(2):
             centres = []
             for sign in (1.0, -1.0):
-                self.scene.set_joints(self.plant.robot, q0 + Jt_inv @ (sign * _FD_STEP * np.eye(4)[axis]))
-                hits = [self.scene.ray_cast(o, o + d) for o, d in self._fibre_rays()]
+                q = q0 + Jt_inv @ (sign * _FD_STEP * np.eye(4)[axis])
+                hits = [self.scene.ray_cast(o, o + d) for o, d in self._fibre_rays(q)]
                 centres.append(self.true_centre_px([None if h is None else h[0] for h in hits]))
             columns.append((centres[0] - centres[1]) / (2 * _FD_STEP))
-        self.scene.set_joints(self.plant.robot, q0)
         return np.column_stack(columns)
 
     def scores_stability(self) -> bool:
