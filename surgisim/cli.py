@@ -165,7 +165,7 @@ def cmd_run(args) -> int:
     elif not args.no_record:
         record, reserved = _new_recording(sc.name), True
 
-    from surgisim.tasks import make_recorder, make_simulation
+    from surgisim.tasks import TASKS, make_recorder, make_simulation
 
     try:
         with _blamed(sc.source, pairs):
@@ -176,6 +176,10 @@ def cmd_run(args) -> int:
             record.unlink(missing_ok=True)     # no run, no recording
         raise
     print(f"{sc.name}: {sc.description}", file=sys.stderr)
+    settle = TASKS[sc.task].settle_s
+    if settle is not None and sc.run.duration_s <= settle(sc):
+        print(f"note: the run ends at {sc.run.duration_s:g} s, before the task's settled metrics start "
+              f"({settle(sc):g} s): those (residual_ratio, rms_residual_*) will be '-'", file=sys.stderr)
     try:
         with _blamed(sc.source, pairs):
             metrics = sim.run(progress=_progress(sys.stderr) if sys.stderr.isatty() or args.progress else None)

@@ -168,7 +168,8 @@ class Task:
     """A task as its module registers it (surgisim/tasks/, one module each): the tables a scenario
     of it reads, its metrics (the names [expect] may use, in print order), the cross-key checks run
     at load (each check(where, scenario) raises a ScenarioError), the simulation class built from a
-    scenario, and its Rerun recorder ("module:Class", imported only when a run records)."""
+    scenario, its Rerun recorder ("module:Class", imported only when a run records), and when its
+    settled metrics start, if it has such a window (the CLI warns of a run that ends before)."""
 
     name: str
     sections: dict
@@ -176,5 +177,6 @@ class Task:
     simulation: type
     recorder: str
     checks: tuple = ()
+    settle_s: object = None   # settle_s(scenario) -> s: when its settled metrics start (None: no such window)
     sequence: tuple = ()      # the feature names a [[sequence]] may use, the one the robot moves first (none: no sequence)
     sequence_inputs: int = 0  # how many inputs a sequence's moves drive

@@ -12,6 +12,7 @@ import pytest
 from surgisim import cli
 from surgisim.cli import main
 from surgisim.scenario import load
+from surgisim.tasks.breathing import settle_s
 
 
 def one_line_error(capsys) -> str:
@@ -133,3 +134,11 @@ def test_a_closed_form_task_has_no_snapshot(capsys, tmp_path):
     assert main(["snapshot", "discrete_delay", "--output", str(tmp_path / "x.png")]) == 2
     assert "runs in closed form" in one_line_error(capsys)
     assert not (tmp_path / "x.png").exists()
+
+
+def test_a_run_shorter_than_the_settling_says_so_at_the_start(capsys):
+    assert main(["run", "breathing_laparoscope", "--duration", "0.2", "--no-record"]) == 1
+    err = capsys.readouterr().err
+    settle = settle_s(load("breathing_laparoscope"))   # start + ramp + 3 breaths of its motion
+    assert f"note: the run ends at 0.2 s, before the task's settled metrics start ({settle:g} s)" in err, err
+    assert settle > 5.0

@@ -84,6 +84,12 @@ INPUTS = [0, 1]   # trocar_pitch, trocar_yaw
 SETTLE_PERIODS = 3
 
 
+def settle_s(scenario) -> float:
+    """When the settled metrics start: the motion's ramp end plus SETTLE_PERIODS breaths."""
+    mo = scenario.motion
+    return mo.start_s + mo.ramp_s + SETTLE_PERIODS / max(mo.breathing_hz, 1e-9)
+
+
 class Breathing(Loop):
     def __init__(self, scenario, recorder=None):
         super().__init__(scenario, scenario.run.physics_dt_s, recorder)
@@ -151,7 +157,7 @@ class Breathing(Loop):
         alone), the disturbance's about its mean."""
         sc, ctl = self.scenario, self.scenario.controller
         ramped = sc.motion.start_s + sc.motion.ramp_s
-        settle = ramped + SETTLE_PERIODS / max(sc.motion.breathing_hz, 1e-9)
+        settle = settle_s(sc)
         t = np.array(self.history.frame_t)
         after = t >= settle
         out = {"mode": ctl.mode, "predictor": ctl.predictor, "settle_s": settle,
@@ -189,4 +195,4 @@ class Breathing(Loop):
 
 TASK = Task("breathing", {"robot": Robot, "camera": Camera, "phantom": Phantom, "motion": OrganMotion,
                         "target": TargetMark, "vision": TargetVision, "controller": CompensationController, "run": Run},
-            METRICS, Breathing, "surgisim.viz.breathing:BreathingRecorder", checks=(check_loop, check_breathing))
+            METRICS, Breathing, "surgisim.viz.breathing:BreathingRecorder", checks=(check_loop, check_breathing), settle_s=settle_s)

@@ -151,6 +151,12 @@ SETTLE_PERIODS = 3       # breathing periods the repetitive controller learns be
 CONVERGED_RATIO = 0.15   # periods_to_converge: the first period from which every one stays at or below this ratio
 
 
+def settle_s(scenario) -> float:
+    """When the overall residual starts: SETTLE_PERIODS breaths of learning after the ramp's end."""
+    mo = scenario.motion
+    return mo.start_s + mo.ramp_s + SETTLE_PERIODS / mo.breathing_hz
+
+
 class Endoscope(Loop):
     def __init__(self, scenario, recorder=None):
         sc = self.scenario = scenario
@@ -275,7 +281,7 @@ class Endoscope(Loop):
             out.update(self.period_metrics(t, residual, disturbance))
             whole = t >= mo.start_s + mo.ramp_s
             out["residual_ratio_whole"] = m.rms(residual[whole]) / m.rms(disturbance[whole] - disturbance[whole].mean(axis=0))
-            after = t >= mo.start_s + mo.ramp_s + SETTLE_PERIODS / mo.breathing_hz
+            after = t >= settle_s(sc)
             if after.any():
                 out["rms_residual_px"] = m.rms(residual[after])
                 out["rms_disturbance_px"] = m.rms(disturbance[after] - disturbance[after].mean(axis=0))
@@ -286,4 +292,4 @@ class Endoscope(Loop):
 TASK = Task("endoscope", {"endoscope": FlexibleScope, "transmission": CableSection, "camera": Camera,
                         "phantom": BarePhantom, "motion": OrganMotion, "vision": PatchVision,
                         "controller": EndoscopeController, "run": Run}, METRICS, Endoscope,
-            "surgisim.viz.endoscope:EndoscopeRecorder", checks=(check_endoscope,))
+            "surgisim.viz.endoscope:EndoscopeRecorder", checks=(check_endoscope,), settle_s=settle_s)

@@ -93,6 +93,14 @@ STEP_WINDOW_BEATS = 2
 DRIVEN = [0, 1, 2]       # trocar_pitch, trocar_yaw, insertion (the roll is held)
 
 
+def settle_s(scenario) -> float:
+    """When the settled metrics start: SETTLE_BREATHS breaths after the motion's ramp end, not
+    before the take-over."""
+    motion = scenario.motion
+    breathing_period = 1.0 / motion.breathing_hz if motion.breathing_hz > 0 else 0.0
+    return max(motion.start_s + motion.ramp_s + SETTLE_BREATHS * breathing_period, scenario.tracking.start_s)
+
+
 class HeartTracking(Krupa):
     def __init__(self, scenario, recorder=None):
         super().__init__(scenario, recorder)
@@ -206,8 +214,7 @@ class HeartTracking(Krupa):
                    mark_lost_frames=self.mark_lost_frames)
         motion = sc.motion
         breathing_period = 1.0 / motion.breathing_hz if motion.breathing_hz > 0 else 0.0
-        settle = max(motion.start_s + motion.ramp_s + SETTLE_BREATHS * breathing_period, tr.start_s)
-        out["settle_s"] = settle
+        settle = out["settle_s"] = settle_s(sc)
         if not self.track:
             return out
         out["time_unlocked_s"] = self.compensator.unlocked_s
@@ -267,4 +274,5 @@ class HeartTracking(Krupa):
 TASK = Task("heart", {"instrument": Instrument, "camera": FixedCamera, "phantom": Phantom, "motion": OrganMotion,
                     "lights": Lights, "vision": BlinkVision, "target": TargetMark, "target_vision": TargetVision,
                     "controller": HeartController, "tracking": Tracking, "run": Run}, METRICS, HeartTracking,
-            "surgisim.viz.heart:HeartRecorder", checks=(check_loop, check_fixed_camera, check_krupa, check_heart))
+            "surgisim.viz.heart:HeartRecorder", checks=(check_loop, check_fixed_camera, check_krupa, check_heart),
+            settle_s=settle_s)
