@@ -17,7 +17,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from surgisim.scenario import _with_law  # noqa: E402
+from surgisim.scenario import _with_part  # noqa: E402
 from surgisim.tasks import TASKS  # noqa: E402
 
 DOCS = ROOT / "docs"
@@ -96,6 +96,9 @@ MEANINGS = {
         "spot_radius_m": ("m", "the spot drawn on the tissue"),
     },
     "Vision": {
+        "perception": ("", "the perception, \"package.module:Class\" (surgisim/parts.py); its own keys join this table"),
+    },
+    "SpotPerception.Params": {
         "threshold": ("grey level", "brightness a spot pixel exceeds"),
         "min_area_px": ("px", "smallest blob kept"),
         "max_area_px": ("px", "largest blob kept"),
@@ -307,8 +310,8 @@ MEANINGS = {
 
 
 def tables(task) -> dict:
-    """A task's table classes; a table with a law (parts.py) with its default law's keys."""
-    return {name: _with_law(cls, "", name, {}) for name, cls in task.sections.items()}
+    """A task's table classes; a table with a part (parts.py) with its default part's keys."""
+    return {name: _with_part(cls, "", name, {}) for name, cls in task.sections.items()}
 
 
 def meaning(cls, key: str) -> tuple[str, str]:

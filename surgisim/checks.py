@@ -47,7 +47,7 @@ def check_loop(where: str, s) -> None:
     if s.run.duration_s <= s.camera.latency_s:
         raise ScenarioError(f"{where}: run.duration_s: expected more than camera.latency_s ({s.camera.latency_s:g} s) "
                             f"so that a frame reaches vision, got {s.run.duration_s:g}")
-    if s.vision.max_area_px < s.vision.min_area_px:
+    if getattr(s.vision, "max_area_px", 1) < getattr(s.vision, "min_area_px", 0):   # the perception's keys
         raise ScenarioError(f"{where}: vision.max_area_px: expected an integer >= vision.min_area_px "
                             f"({s.vision.min_area_px}), got {s.vision.max_area_px}")
 

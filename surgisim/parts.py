@@ -8,10 +8,11 @@ found from a scenario key by import path.
   observer.start(sim), .frame(sim, frame, measurement), .state(sim), .close()   all optional;
   observer.metrics(sim) -> dict               optional: metrics of its own, added to the run's.
 
-A law named in a scenario (`[controller] law = "package.module:Class"`) is built as
-Class(params, context): params the law's own keys (its class attribute Params, a frozen dataclass
-whose fields are declared with surgisim.fields like the bundled tables; none without it),
-context what the task tells every law (ControlContext). The bundled laws are found the same way.
+A part named in a scenario (`[controller] law = "package.module:Class"`, `[vision] perception =
+...`) is built as Class(params, context): params the part's own keys (its class attribute Params,
+a frozen dataclass whose fields are declared with surgisim.fields like the bundled tables, or
+plainly with defaults; none without it), context what the task tells its parts (ControlContext).
+The bundled parts are found the same way.
 """
 import dataclasses
 import importlib
@@ -89,13 +90,17 @@ def _import(module_name: str, folders: tuple):
     return importlib.import_module(module_name)
 
 
-def law_class(spec: str, key: str, where: str) -> type:
-    """A controller class with a command(t, measurement, encoders) method and, if it has keys, a
-    Params frozen dataclass."""
+#: The parts a table may name by a key of that name, and the method each must have.
+PART_KEYS = {"law": "command(t, measurement, encoders)", "perception": "perceive(frame)"}
+
+
+def part_class(spec: str, key: str, where: str) -> type:
+    """The class a part key names (key: "controller.law", "vision.perception"): one with the part's
+    method (PART_KEYS) and, if it has keys, a Params frozen dataclass."""
     cls = find_class(spec, key, where)
-    if not callable(getattr(cls, "command", None)):
-        raise ScenarioError(f"{where}: {key}: expected a class with a command(t, measurement, encoders) method, "
-                            f"got {spec!r}")
+    signature = PART_KEYS[key.rpartition(".")[2]]
+    if not callable(getattr(cls, signature.partition("(")[0], None)):
+        raise ScenarioError(f"{where}: {key}: expected a class with a {signature} method, got {spec!r}")
     params = getattr(cls, "Params", None)
     if params is not None and not dataclasses.is_dataclass(params):
         raise ScenarioError(f"{where}: {key}: expected {spec}.Params to be a dataclass of the law's keys, "
@@ -103,8 +108,15 @@ def law_class(spec: str, key: str, where: str) -> type:
     return cls
 
 
-def law_params(cls: type, table) -> object:
-    """The law's own keys read from its validated [controller] table."""
+def build_part(table, section: str, key: str, where: str, context):
+    """The part that the key of the table [section] names (e.g. controller.law), built as
+    Class(params, context) with its own keys read from the validated table."""
+    cls = part_class(getattr(table, key), f"{section}.{key}", where)
+    return cls(part_params(cls, table), context)
+
+
+def part_params(cls: type, table) -> object:
+    """The part's own keys read from its validated table."""
     params = getattr(cls, "Params", None)
     if params is None:
         return None

@@ -20,7 +20,7 @@ from pathlib import Path
 from surgisim import data
 from surgisim.errors import ScenarioError
 from surgisim.fields import check_value, plain_rules, resolve
-from surgisim.parts import find_class, law_class
+from surgisim.parts import PART_KEYS, find_class, part_class
 from surgisim.specification import build_sequence
 
 __all__ = ["Scenario", "ScenarioError", "load", "from_tables", "find", "is_path", "resolve", "scenario_dir", "parse_override"]
@@ -108,29 +108,30 @@ def _suggest(key: str, valid) -> str:
     return f" (did you mean {hint[0]!r}?)" if hint else f" (valid: {', '.join(valid)})"
 
 
-def _with_law(section_cls, where: str, section: str, table: dict):
-    """A table with a `law` key (parts.py) reads the law's own keys too: its class is the table's
-    fields plus those of the law's Params."""
+def _with_part(section_cls, where: str, section: str, table: dict):
+    """A table with a part key (parts.PART_KEYS: `law`, `perception`) reads the part's own keys too:
+    its class is the table's fields plus those of the part's Params."""
     fields = {f.name: f for f in dataclasses.fields(section_cls)}
-    if "law" not in fields:
+    key = next((k for k in PART_KEYS if k in fields), None)
+    if key is None:
         return section_cls
-    spec = check_value(where, f"{section}.law", table.get("law", fields["law"].default), fields["law"].metadata)
-    law = law_class(spec, f"{section}.law", where)
-    params = getattr(law, "Params", None)
+    spec = check_value(where, f"{section}.{key}", table.get(key, fields[key].default), fields[key].metadata)
+    part = part_class(spec, f"{section}.{key}", where)
+    params = getattr(part, "Params", None)
     if params is None:
         return section_cls
     own = [f for f in dataclasses.fields(params) if f.name not in fields]
     missing = [f.name for f in own if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING]
     if missing:
-        raise ScenarioError(f"{where}: {section}.law: expected a default for every key of {spec}.Params, "
+        raise ScenarioError(f"{where}: {section}.{key}: expected a default for every key of {spec}.Params, "
                             f"got none for {', '.join(missing)}")
     clash = [f.name for f in dataclasses.fields(params) if f.name in fields]
     if clash:
-        raise ScenarioError(f"{where}: {section}.law: expected {spec}.Params without the task's own keys, "
+        raise ScenarioError(f"{where}: {section}.{key}: expected {spec}.Params without the task's own keys, "
                             f"got {', '.join(clash)}")
     odd = [f.name for f in own if not f.metadata and plain_rules(f.default, f.default_factory) is None]
     if odd:
-        raise ScenarioError(f"{where}: {section}.law: expected {spec}.Params keys with a number, a string or a "
+        raise ScenarioError(f"{where}: {section}.{key}: expected {spec}.Params keys with a number, a string or a "
                             f"list as default, got {', '.join(odd)}")
     return _merged(section_cls, params)
 
@@ -149,7 +150,7 @@ def _merged(section_cls, params):
 def _build(section_cls, where: str, section: str, table: dict, base: Path, overridden: set):
     """A section's dataclass from its table; relative paths are looked for in base (the scenario's
     folder) or, for --set values (overridden), the current directory, then in the bundled data."""
-    section_cls = _with_law(section_cls, where, section, table)
+    section_cls = _with_part(section_cls, where, section, table)
     fields = {f.name: f for f in dataclasses.fields(section_cls)}
     values = {}
     for key, value in table.items():

@@ -13,11 +13,10 @@ from surgisim import metrics as m
 from surgisim.camera.acquisition import Frame
 from surgisim.camera.model import Intrinsics
 from surgisim.checks import check_loop
-from surgisim.fields import choice, integer, num, vector
-from surgisim.parts import ControlContext, law_class, law_params
+from surgisim.fields import choice, num, vector
+from surgisim.parts import ControlContext, build_part
 from surgisim.runner import Loop
 from surgisim.sections import Camera, Phantom, Robot, Run, Task, Timing
-from surgisim.vision.spots import SpotDetectorParams, SpotPerception
 from surgisim.world.lights import LaserPointer
 
 
@@ -31,10 +30,10 @@ class Laser:
 
 @dataclass(frozen=True)
 class Vision:
-    threshold: int = integer(200, lo=1, hi=254)
-    min_area_px: int = integer(6, lo=1)
-    max_area_px: int = integer(2000, lo=1)
-    max_elongation: float = num(2.0, lo=1.0)
+    """The perception (parts.py: "package.module:Class", the bundled spot detector by default; its
+    own keys join this table)."""
+
+    perception: str = choice("surgisim.vision.spots:SpotPerception")
 
 
 @dataclass(frozen=True)
@@ -58,9 +57,8 @@ class Centering(Loop):
         self.load_holder_world("robot", scenario.robot.camera_frame, "robot.camera_frame")
         sc = scenario
         self.laser = LaserPointer(self.scene, sc.laser.origin_m, sc.laser.aim_m, sc.laser.spot_radius_m)
-        v = sc.vision
-        self.perception = SpotPerception(SpotDetectorParams(v.threshold, v.min_area_px, v.max_area_px, v.max_elongation))
         self.controller = self.make_controller()
+        self.perception = build_part(sc.vision, "vision", "perception", sc.source, self.context)
         self.measured_px: list = []   # per processed frame: (u, v), or nan when lost
         self.true_px: list = []       # per processed frame: (u, v), or nan when out of view (truth)
         if recorder is not None:
@@ -73,9 +71,8 @@ class Centering(Loop):
         c, ctl = sc.camera, sc.controller
         calibration = Intrinsics(*ctl.intrinsics, c.width, c.height) if ctl.intrinsics else self.intrinsics
         self.desired_px = np.array(ctl.desired_px or (calibration.cx, calibration.cy))
-        law = law_class(ctl.law, "controller.law", sc.source)
         self.context = ControlContext(1.0 / ctl.rate_hz, self.plant.holder, calibration, {"spot": self.desired_px})
-        return law(law_params(law, ctl), self.context)
+        return build_part(ctl, "controller", "law", sc.source, self.context)
 
     def true_spot_px(self, wMc: np.ndarray) -> np.ndarray:
         """Projection of the true spot by the true camera; nan when absent or out of view."""

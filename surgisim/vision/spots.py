@@ -11,6 +11,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from surgisim.fields import integer, num
 from surgisim.parts import Measurement
 
 
@@ -100,10 +101,18 @@ def detect_spot(rgb: np.ndarray, params: SpotDetectorParams) -> SpotDetection:
 
 class SpotPerception:
     """The laser spot of a delivered frame as the measurement "spot" (pixels; None when no spot or
-    several), the detection kept as its detail."""
+    several), the detection kept as its detail (a part, parts.py: `[vision] perception`)."""
 
-    def __init__(self, params: SpotDetectorParams):
-        self.params = params
+    @dataclass(frozen=True)
+    class Params:
+        threshold: int = integer(200, lo=1, hi=254)     # grey level a spot pixel must exceed
+        min_area_px: int = integer(6, lo=1)
+        max_area_px: int = integer(2000, lo=1)
+        max_elongation: float = num(2.0, lo=1.0)        # ratio of the blob's principal axes
+
+    def __init__(self, params: Params, context=None):
+        self.params = SpotDetectorParams(params.threshold, params.min_area_px, params.max_area_px,
+                                         params.max_elongation)
 
     def perceive(self, frame) -> Measurement:
         det = detect_spot(frame.image, self.params)
