@@ -184,9 +184,7 @@ def cmd_run(args) -> int:
         with _blamed(sc.source, pairs):
             metrics = sim.run(progress=_progress(sys.stderr) if sys.stderr.isatty() or args.progress else None)
     finally:
-        if recorder is not None:
-            recorder.close()
-        sim.close()
+        sim.close()   # closes its observers, the recorder with them: what was recorded is kept
 
     print(f"{'metric':28s} value")
     for key, value in metrics.items():

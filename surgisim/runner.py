@@ -114,13 +114,14 @@ class Loop:
         ctl = sc.sections.get("controller")
         self.control_every = steps(1.0 / getattr(ctl, "rate_hz", c.rate_hz), dt)
         self.compute_delay = steps(getattr(ctl, "compute_delay_s", 0.0), dt)
-        self.recorder = recorder
         self.plant = None
         self.perception = None             # a task's parts (parts.py); a task that has them sets them
         self.controller = None
         self.context = None                # what the task tells a law (parts.ControlContext)
         self.measurement = None            # the latest from perception
         self.observers: list = [find_class(spec, "run.observers", sc.source)() for spec in sc.run.observers]
+        if recorder is not None:              # a Rerun recorder (viz/) is an observer like the others
+            self.observers.append(recorder)
         self.organ: MovingOrgan | None = None
         self.flashers: list = []
         self.last_command = None           # what the controller returned at the last control step
@@ -279,8 +280,6 @@ class Loop:
         self.n += 1
         if control_step:  # the state reached at the end of this step, stamped with its time
             self.history.q.append(self.plant.encoders())
-            if self.recorder is not None:
-                self.recorder.state(self)
             for observer in self.observers:
                 if hasattr(observer, "state"):
                     observer.state(self)

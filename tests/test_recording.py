@@ -126,8 +126,8 @@ def test_a_fulcrum_error_above_the_floor_is_plotted_in_micrometres(tmp_path):
     recorder.rec.save(str(path))
     scene = SimpleNamespace(link_frame=lambda robot, link: (np.zeros(3), np.eye(3)))
     for t, error in ((0.0, 3e-17), (0.02, 2.5e-6), (0.04, 0.5 * FULCRUM_FLOOR_M)):
-        recorder.state(SimpleNamespace(t=t, q=np.zeros(4), qdot=np.zeros(4), fulcrum_now=error, scene=scene,
-                                       robot=0, shaft_link=0))
+        recorder.state(SimpleNamespace(t=t, scene=scene, plant=SimpleNamespace(q=np.zeros(4), qdot=np.zeros(4),
+                                       fulcrum_now=error, robot=0, shaft_link=0)))
     recorder.close()
     _, error = _series(path, "/plots/fulcrum_error", "Scalars:scalars")
     assert error == [[0.0], [2.5], [0.0]]

@@ -145,3 +145,25 @@ class TipCompensation:
         q_dot = np.zeros(len(encoders))
         q_dot[self.driven] = damped_pinv(self.holder.position_jacobian(encoders)[:, self.driven]) @ x_dot
         return q_dot
+
+
+class JointCompensation:
+    """The compensator as a controller (parts.py) on some of a holder's joints: x those joints'
+    encoders (latched with each frame for the measurement, now for the command), y the feature
+    `feature` of each measurement (pixels; a lost one is not measured), the compensator's rates
+    on those joints, the others held."""
+
+    def __init__(self, compensator: Compensator, inputs: tuple, feature: str):
+        self.compensator = compensator
+        self.inputs = list(inputs)
+        self.feature = feature
+
+    def measure(self, measurement) -> None:
+        y = measurement.get(self.feature)
+        if y is not None:
+            self.compensator.measure(measurement.t, measurement.encoders[self.inputs], y, (0, 1))
+
+    def command(self, t: float, measurement, encoders: np.ndarray) -> np.ndarray:
+        q_dot = np.zeros(len(encoders))
+        q_dot[self.inputs] = self.compensator.command(t, encoders[self.inputs])
+        return q_dot

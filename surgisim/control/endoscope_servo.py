@@ -85,10 +85,12 @@ class EndoscopeServo:
         self.u_rep = np.zeros(2)
         self.failure = ""
 
-    def measure(self, uv, encoders) -> None:
-        """A delivered frame's tracked pixel (None when lost) and its encoders (rad)."""
+    def measure(self, measurement) -> None:
+        """A delivered frame's tracked pixel ("patch", None when lost) and the motor encoders
+        latched with it (rad)."""
+        uv = measurement.get("patch")
         self.uv = None if uv is None else np.asarray(uv, dtype=float)
-        self.encoders = np.asarray(encoders, dtype=float)
+        self.encoders = np.asarray(measurement.encoders, dtype=float)
         self.transmitted = self.play(self.encoders)
 
     def _identify(self, t: float) -> None:
@@ -152,8 +154,9 @@ class EndoscopeServo:
         if self.uv is not None:
             self.q_cmd = self.q_cmd + p.period_s * p.gain * np.linalg.solve(self.J_hat, e + self.u_rep)
 
-    def command(self, t: float) -> np.ndarray:
-        """Motor setpoints (rad) at time t (s since the start), from the latest measurement."""
+    def command(self, t: float, measurement=None, encoders=None) -> np.ndarray:
+        """Motor setpoints (rad) at time t (s since the start), from the latest measurement (given
+        to measure(), with the encoders latched at its exposure)."""
         if self.stage == "servo":
             self._servo()
         elif self.stage != "failed":   # failed: hold where the identification left the motors

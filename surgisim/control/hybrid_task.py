@@ -42,3 +42,32 @@ def velocity_tracking_cost(p: np.ndarray, p0: np.ndarray, velocity: np.ndarray,
     drive (m), its value p0 at t = 0 and the navigation velocity V (m/s)."""
     velocity = np.asarray(velocity, dtype=float)
     return np.asarray(p, dtype=float) - p0 - velocity * t, -velocity
+
+
+class NavigationLaw:
+    """Berry's hybrid law as a controller (parts.py): the primary task on the measurement's "box"
+    (s = (x_c, y_c, L_L), normalized) towards s_star with the interaction matrix L at equilibrium,
+    and from start_s on the navigation cost on the odometry (the encoders: the commanded
+    translation integrated along the camera's x and y, m) at velocity (m/s), its clock advancing
+    by period_s per command while the object is seen. Returns the camera twist H u; zero when the
+    object is lost."""
+
+    def __init__(self, gain: float, gamma: float, s_star: np.ndarray, L: np.ndarray, H: np.ndarray,
+                 velocity: np.ndarray, start_s: float, period_s: float):
+        self.gain, self.gamma, self.s_star, self.L, self.H = gain, gamma, s_star, L, H
+        self.velocity, self.start_s, self.period_s = velocity, start_s, period_s
+        self.odometry_at_start: np.ndarray | None = None
+        self.navigation_time = 0.0       # s of travel with the object in view
+
+    def command(self, t: float, measurement, encoders: np.ndarray) -> np.ndarray:
+        s = measurement.get("box") if measurement is not None else None
+        if s is None:
+            return np.zeros(6)
+        g, g_dot = np.zeros(5), np.zeros(5)
+        if t >= self.start_s - 1e-9:
+            if self.odometry_at_start is None:
+                self.odometry_at_start = encoders
+            g[:2], g_dot[:2] = velocity_tracking_cost(encoders, self.odometry_at_start, self.velocity,
+                                                      self.navigation_time)
+            self.navigation_time += self.period_s
+        return self.H @ null_space_velocity(s - self.s_star, self.L, g, g_dot, self.gain, self.gamma, self.H)

@@ -54,9 +54,12 @@ def starting_jacobian(ctl) -> np.ndarray | None:
 
 
 class UncalibratedServo:
-    def __init__(self, params: UncalibratedParams, stages, n_joints: int, J0: np.ndarray | None = None):
-        """J0: a starting Jacobian (2 x n, px per input unit) instead of the test moves."""
+    def __init__(self, params: UncalibratedParams, stages, n_joints: int, J0: np.ndarray | None = None,
+                 fixed: dict | None = None):
+        """J0: a starting Jacobian (2 x n, px per input unit) instead of the test moves; fixed:
+        points known without measuring them, {name: px} (a goal pixel)."""
         self.params = params
+        self.fixed = dict(fixed or {})
         self.sequence = Sequence(stages)
         self.n_joints = n_joints
         self.stage = "identify" if J0 is None else "servo"
@@ -87,6 +90,11 @@ class UncalibratedServo:
     def _switch(self, t: float, stage: str) -> None:
         self.stage = stage
         self.stage_log.append((t, stage))
+
+    def measure(self, measurement) -> None:
+        """A delivered frame's measurement (parts.Measurement: exposure time, encoders latched
+        with it, {name: px or None}), with the fixed points."""
+        self.frame(measurement.t, measurement.encoders, {**measurement.features, **self.fixed})
 
     def frame(self, t: float, encoders: np.ndarray, features: dict) -> None:
         """A delivered frame: exposure time t (s), encoders at the exposure, {name: px or None}."""
@@ -142,8 +150,9 @@ class UncalibratedServo:
         else:
             self._rates = np.zeros(len(p.inputs))
 
-    def command(self, q: np.ndarray) -> np.ndarray:
-        """Joint rates now, from the encoders q (the drive to a test position) or the last frame."""
+    def command(self, t: float, measurement, q: np.ndarray) -> np.ndarray:
+        """Joint rates now, from the encoders q (the drive to a test position) or the last frame
+        (given to measure())."""
         p = self.params
         rates = self._rates
         if self.stage == "identify":

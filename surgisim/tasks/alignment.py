@@ -22,6 +22,7 @@ from surgisim.camera.acquisition import Frame
 from surgisim.checks import check_fixed_camera, check_loop
 from surgisim.control.uncalibrated_servo import UncalibratedServo, params_from_section, starting_jacobian
 from surgisim.errors import ScenarioError
+from surgisim.parts import Measurement
 from surgisim.fields import integer, num, vector
 from surgisim.runner import Loop
 from surgisim.sections import ColourVision, FixedCamera, Instrument, Phantom, Run, Task
@@ -91,8 +92,6 @@ class Alignment(Loop):
         self._landmark_area: dict = {}   # area (px) of each landmark's first sighting
         self._landmark_seen: dict = {}   # its last whole sighting (px)
         self.landmark_held_frames = 0
-        if recorder is not None:
-            recorder.start(self)
 
     def camera_pose(self) -> np.ndarray:
         return self.wMc
@@ -113,12 +112,11 @@ class Alignment(Loop):
                 features[name] = self._landmark(name, blob)
             else:
                 features[name] = None if blob is None else blob.uv
-        self.controller.frame(frame.step * self.dt, frame.encoders, features)
+        self.measurement = Measurement(frame.t, frame.encoders, features)
+        self.controller.measure(self.measurement)
         self.measured.append(features)
         self.truth.append(frame.truth["features_px"])
         self.stage_at.append(self.controller.sequence.index)
-        if self.recorder is not None:
-            self.recorder.frame(self, frame, features)
 
     def _landmark(self, name: str, blob) -> np.ndarray | None:
         """A landmark's pixel: as detected while whole (its area at least OCCLUDED_AREA of the first
@@ -132,9 +130,6 @@ class Alignment(Loop):
         if name in self._landmark_seen:
             self.landmark_held_frames += 1
         return self._landmark_seen.get(name)
-
-    def command(self) -> np.ndarray:
-        return self.controller.command(self.plant.q.copy())
 
     def true_error(self, alignments, k: int) -> float | None:
         """|E| of alignments on the true features of processed frame k (px); None if one is out of view."""

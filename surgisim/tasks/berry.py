@@ -39,11 +39,12 @@ import numpy as np
 from surgisim.camera.acquisition import Frame
 from surgisim.camera.model import Intrinsics
 from surgisim.checks import check_lens
-from surgisim.control.hybrid_task import null_space_velocity, velocity_tracking_cost
+from surgisim.control.hybrid_task import NavigationLaw
 from surgisim.errors import ScenarioError, loading
 from surgisim.features.bounding_box import BoundingBox, bounding_box_from_mask
 from surgisim.fields import choice, integer, names, num, resolve, vector
 from surgisim.linalg import homogeneous, rpy_matrix
+from surgisim.parts import Measurement
 from surgisim.plants.free_camera import FreeCamera
 from surgisim.runner import Loop
 from surgisim.sections import BarePhantom, Camera, Task
@@ -311,14 +312,12 @@ class Berry(Loop):
         self.H = twist_basis(ctl.z_estimate_m)
 
         self.plant = FreeCamera(look_at(np.array(sc.start.eye_m), np.array(sc.start.target_m)))
-        self.odometry_at_start: np.ndarray | None = None
-        self.navigation_time = 0.0       # s of travel with the object in view
+        self.controller = NavigationLaw(ctl.gain, ctl.gamma, self.s_star, self.M, self.H, self.velocity, nav.start_s,
+                                        self.dt)
         self.detection: Detection | None = None
         self.true_s: list = []           # per delivered frame: exact (x_c, y_c, L_L) of the object (truth)
         self.measured_s: list = []       # per delivered frame: s from vision, nan when lost
         self.features_lost_frames = 0
-        if recorder is not None:
-            recorder.start(self)
 
     @property
     def travelling(self) -> bool:
@@ -334,24 +333,8 @@ class Berry(Loop):
         self.features_lost_frames += not found
         self.true_s.append(frame.truth["s"])
         self.measured_s.append(self.detection.box.value if found else np.full(3, np.nan))
-        if self.recorder is not None:
-            self.recorder.frame(self, frame, self.detection)
-
-    def command(self) -> np.ndarray:
-        """Camera twist [v; w] (camera frame) from the latest measurement and the odometry."""
-        if self.detection is None or self.detection.box is None:
-            return np.zeros(6)
-        g, g_dot = np.zeros(5), np.zeros(5)
-        if self.travelling:
-            odometry = self.plant.encoders()
-            if self.odometry_at_start is None:
-                self.odometry_at_start = odometry
-            g[:2], g_dot[:2] = velocity_tracking_cost(odometry, self.odometry_at_start, self.velocity,
-                                                      self.navigation_time)
-            self.navigation_time += self.dt
-        ctl = self.scenario.controller
-        u = null_space_velocity(self.detection.box.value - self.s_star, self.M, g, g_dot, ctl.gain, ctl.gamma, self.H)
-        return self.H @ u
+        self.measurement = Measurement(frame.t, frame.encoders, {"box": self.detection.box.value if found else None},
+                                       self.detection)
 
     def task_metrics(self) -> dict:
         """From the frames' truth (None where undefined)."""

@@ -26,10 +26,11 @@ from surgisim import metrics as m
 from surgisim.camera.acquisition import Frame
 from surgisim.camera.model import Intrinsics
 from surgisim.checks import check_loop
-from surgisim.control.compensation import CompensationParams, Compensator
+from surgisim.control.compensation import CompensationParams, Compensator, JointCompensation
 from surgisim.errors import ScenarioError
 from surgisim.features.point import interaction_pixel
 from surgisim.fields import choice, num, vector
+from surgisim.parts import Measurement
 from surgisim.prediction.harmonic import HarmonicPredictor
 from surgisim.prediction.make import make_predictor
 from surgisim.runner import Loop
@@ -110,13 +111,12 @@ class Breathing(Loop):
         predictors = [make_predictor(ctl.predictor, dt, ctl.breathing_hz, ctl.heart_hz, px_per_m) for _ in range(2)]
         params = CompensationParams(ctl.mode, ctl.gain, self.lead_s, self.desired_px, 1.0 / ctl.rate_hz,
                                     round(ctl.compute_delay_s * ctl.rate_hz), dt, smoothing_s=ctl.time_constant_s)
-        self.controller = Compensator(params, J, self.q_ref[INPUTS], predictors)
+        self.compensator = Compensator(params, J, self.q_ref[INPUTS], predictors)
+        self.controller = JointCompensation(self.compensator, INPUTS, "mark")
         self.measured_px: list = []     # per processed frame: (u, v), nan when lost
         self.true_px: list = []         # per processed frame (truth)
         self.predictions: list = []     # per control step: (time predicted for, d_hat (2,)) in pixels
         self.rates: list = []           # per control step while locked: (t, the tracked breathing rate Hz)
-        if recorder is not None:
-            recorder.start(self)
 
     def mark_point(self, t: float) -> np.ndarray:
         """The mark's world point at time t (truth)."""
@@ -127,18 +127,15 @@ class Breathing(Loop):
 
     def process(self, frame: Frame) -> None:
         blob = find_marker(cv2.cvtColor(frame.image, cv2.COLOR_RGB2HSV), self.detector)
-        t = frame.step * self.dt
-        if blob is not None:
-            self.controller.measure(t, frame.encoders[INPUTS], blob.uv, (0, 1))
+        self.measurement = Measurement(frame.t, frame.encoders, {"mark": None if blob is None else blob.uv}, blob)
+        self.controller.measure(self.measurement)
         self.measured_px.append(blob.uv if blob is not None else np.full(2, np.nan))
         self.true_px.append(frame.truth["mark_px"])
-        if self.recorder is not None:
-            self.recorder.frame(self, frame, blob)
 
     def command(self) -> np.ndarray:
-        ctl = self.controller
-        out = np.zeros(len(self.plant.q))
-        out[INPUTS] = ctl.command(self.t, self.plant.q[INPUTS])
+        """The controller's rates; its prediction and tracked rate kept (for the metrics)."""
+        out = super().command()
+        ctl = self.compensator
         if ctl.last_prediction is not None and ctl.last_prediction[0] == self.t + self.lead_s:
             self.predictions.append(ctl.last_prediction)
         predictor = ctl.predictors[0]
@@ -162,7 +159,7 @@ class Breathing(Loop):
         after = t >= settle
         out = {"mode": ctl.mode, "predictor": ctl.predictor, "settle_s": settle,
                "features_lost_frames": int(np.isnan(np.array(self.measured_px)[:, 0]).sum()),
-               "time_unlocked_s": self.controller.unlocked_s}
+               "time_unlocked_s": self.compensator.unlocked_s}
         if not after.any():
             return out
         K = self.intrinsics

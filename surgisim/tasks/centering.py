@@ -61,8 +61,6 @@ class Centering(Loop):
         self.perception = build_part(sc.vision, "vision", "perception", sc.source, self.context)
         self.measured_px: list = []   # per processed frame: (u, v), or nan when lost
         self.true_px: list = []       # per processed frame: (u, v), or nan when out of view (truth)
-        if recorder is not None:
-            recorder.start(self)
 
     def make_controller(self):
         """The [controller] table's law (parts.py), told the holder's model, the calibration the
@@ -87,8 +85,6 @@ class Centering(Loop):
         spot = self.measurement.get("spot")
         self.measured_px.append(spot if spot is not None else np.full(2, np.nan))
         self.true_px.append(frame.truth["spot_px"])
-        if self.recorder is not None:
-            self.recorder.frame(self, frame, self.measurement.detail)
 
     def task_metrics(self) -> dict:
         if not self.true_px:

@@ -39,6 +39,7 @@ from surgisim.fields import choice, integer, num, path, vector
 from surgisim.kinematics.continuum import arc_pose, polar
 from surgisim.kinematics.transmission import backlash_deg, bending_per_motor
 from surgisim.linalg import homogeneous, rpy_matrix
+from surgisim.parts import Measurement
 from surgisim.plants.endoscope import CableEndoscope
 from surgisim.runner import Loop
 from surgisim.sections import BarePhantom, Camera, OrganMotion, Run, Task, Timing
@@ -180,8 +181,6 @@ class Endoscope(Loop):
         self.bend_ref: np.ndarray | None = None
         self.true_px: list = []
         self.measured_px: list = []
-        if recorder is not None:
-            recorder.start(self)
 
     def target_px(self, wMc: np.ndarray, t: float) -> np.ndarray:
         """The target's true pixel seen from wMc at time t."""
@@ -205,12 +204,11 @@ class Endoscope(Loop):
         if self.tracker is None:
             self._start_tracking(frame)
         match = self.tracker(frame.image)
-        self.controller.measure(match.uv, frame.encoders)
-        t = frame.step * self.dt
+        self.measurement = Measurement(frame.t, frame.encoders, {"patch": match.uv}, match)
+        self.controller.measure(self.measurement)
+        t = frame.t
         self.true_px.append(self.target_px(frame.truth["wMc"], t))
         self.measured_px.append(match.uv if match.uv is not None else np.full(2, np.nan))
-        if self.recorder is not None:
-            self.recorder.frame(self, frame, match)
 
     def prepare_exposure(self, wMc: np.ndarray) -> dict:
         """The reference for the disturbance: the camera at motion.start_s."""
@@ -220,7 +218,7 @@ class Endoscope(Loop):
 
     def command(self) -> np.ndarray | None:
         """Motor setpoints, once the patch is followed (before: hold)."""
-        return None if self.tracker is None else self.controller.command(self.t)
+        return None if self.tracker is None else super().command()
 
     # --- metrics (ground truth) -------------------------------------------------------------
     def true_jacobian(self, h: float = 1e-6) -> np.ndarray:

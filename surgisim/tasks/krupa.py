@@ -161,8 +161,6 @@ class Krupa(Loop):
         self.jw_true_columns: dict[int, np.ndarray] = {}  # true J_w column at each move's start
         self.jw_true_at_identification: np.ndarray | None = None
         self.stability: list[float] = []  # min eigenvalue of sym(J Jhat^-1) at laser frames (truth)
-        if recorder is not None:
-            recorder.start(self)
 
     def camera_pose(self) -> np.ndarray:
         return self.wMc
@@ -239,8 +237,6 @@ class Krupa(Loop):
     def process(self, frame: Frame) -> None:
         det = self.perceive(frame)
         self.measurement = PartsMeasurement(frame.t, frame.encoders, {"centre": self.centre, "depth": self.depth}, det)
-        if self.recorder is not None:
-            self.recorder.frame(self, frame, det)
 
     def perceive(self, frame: Frame):
         """Blink detection, the spot centre or the cross-ratio depth of a delivered frame; its

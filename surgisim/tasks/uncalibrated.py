@@ -72,17 +72,13 @@ class UncalibratedReach(Centering):
         reach = TaskPrimitive(goal=(Alignment("point_to_point", ("spot", "goal")),), done=ctl.done_px, hold=ctl.hold)
         params = params_from_section(ctl, INPUTS, "spot")
         self.jacobian_truth: dict[str, float] = {}
-        return UncalibratedServo(params, (reach,), len(self.plant.q), starting_jacobian(ctl))
+        return UncalibratedServo(params, (reach,), len(self.plant.q), starting_jacobian(ctl), {"goal": self.desired_px})
 
     def process(self, frame: Frame) -> None:
-        super().process(frame)
         ctl = self.controller
         if ctl.J is not None and "initial" not in self.jacobian_truth:  # the estimate servoing starts from
             self.jacobian_truth["initial"] = self.jacobian_error(ctl.J, frame.encoders)
-        ctl.frame(frame.step * self.dt, frame.encoders, {"spot": self.measurement.get("spot"), "goal": self.desired_px})
-
-    def command(self) -> np.ndarray:
-        return self.controller.command(self.plant.q.copy())
+        super().process(frame)
 
     def true_jacobian(self, q: np.ndarray, h: float = 1e-6) -> np.ndarray:
         """d(spot pixel)/d(inputs) at joints q, by central differences of the true projection (truth)."""

@@ -24,7 +24,8 @@ class AlignmentRecorder(SceneRecording):
             self.rec.log(f"world/{name}", rr.Points3D([p], radii=0.0015, colors=[COLORS[name]], labels=name), static=True)
         self._stage = None
 
-    def frame(self, sim, frame, features) -> None:
+    def frame(self, sim, frame, measurement) -> None:
+        features = measurement.features
         rec = self.rec
         t = frame.step * sim.dt
         rec.set_time(TIMELINE, duration=t)

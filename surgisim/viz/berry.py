@@ -62,8 +62,9 @@ class BerryRecorder(Recording):
         K = task.intrinsics
         return dict(mins=[[K.fx * x0 + K.cx, K.fy * y0 + K.cy]], sizes=[[K.fx * (x1 - x0), K.fy * (y1 - y0)]])
 
-    def frame(self, task, frame, detection) -> None:
+    def frame(self, task, frame, measurement) -> None:
         """Per delivered frame, at its exposure: camera pose, image, boxes and segments, errors."""
+        detection = measurement.detail
         rec, K = self.rec, task.intrinsics
         t = frame.step * task.dt
         rec.set_time(TIMELINE, duration=t)

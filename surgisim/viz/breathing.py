@@ -27,7 +27,8 @@ class BreathingRecorder(SceneRecording):
                                                                 colors=[color]), static=True)
         self.event(f"controller: {sim.scenario.controller.mode}, predictor: {sim.scenario.controller.predictor}")
 
-    def frame(self, sim, frame, blob) -> None:
+    def frame(self, sim, frame, measurement) -> None:
+        blob = measurement.detail
         rec = self.rec
         t = frame.step * sim.dt
         rec.set_time(TIMELINE, duration=t)
@@ -35,7 +36,7 @@ class BreathingRecorder(SceneRecording):
         self.image(IMAGE, t, frame.image)
         rec.log(f"{IMAGE}/mark", rr.Points2D([blob.uv] if blob else [], radii=3, colors=[255, 60, 0], labels="mark"))
         self.organ_pose(t, sim.organ.pose(t))
-        ctl = sim.controller
+        ctl = sim.compensator
         if not np.isnan(ctl.d_last[0]):
             rec.log("plots/disturbance/estimated", rr.Scalars(float(ctl.d_last[0])))
         rec.log("plots/disturbance/true", rr.Scalars(float(sim.true_disturbance_px(t)[0])))

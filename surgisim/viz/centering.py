@@ -28,8 +28,9 @@ class CenteringRecorder(SceneRecording):
                 static=True)
         self._last_status = None
 
-    def frame(self, sim, frame, detection) -> None:
+    def frame(self, sim, frame, measurement) -> None:
         """Per processed frame, at its exposure time: camera pose, image, features, errors."""
+        detection = measurement.detail
         rec = self.rec
         t = frame.step * sim.dt
         rec.set_time(TIMELINE, duration=t)

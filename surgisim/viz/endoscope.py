@@ -42,8 +42,9 @@ class EndoscopeRecorder(Recording):
         self._period, self._next = 1.0 / mo.breathing_hz, mo.start_s + mo.ramp_s + 1.0 / mo.breathing_hz
         self._squares: list = []
 
-    def frame(self, task, frame, match) -> None:
+    def frame(self, task, frame, measurement) -> None:
         """Per delivered frame, at its exposure: camera pose, image, patch, errors (measured and true)."""
+        match = measurement.detail
         rec, t = self.rec, frame.step * task.dt
         rec.set_time(TIMELINE, duration=t)
         self.camera("world/camera", frame.truth["wMc"])

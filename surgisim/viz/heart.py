@@ -27,8 +27,8 @@ class HeartRecorder(KrupaRecorder):
         tr = sim.scenario.tracking
         self.event(f"tracking: {sim.scenario.controller.mode}, predictor: {tr.predictor}, gain {tr.gain:g} /s")
 
-    def frame(self, sim, frame, detection) -> None:
-        super().frame(sim, frame, detection)
+    def frame(self, sim, frame, measurement) -> None:
+        super().frame(sim, frame, measurement)
         rec, t = self.rec, frame.step * sim.dt
         if self._rest_z is None:
             self._rest_z = float(sim.true_target(0.0)[2])

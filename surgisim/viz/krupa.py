@@ -69,7 +69,8 @@ class KrupaRecorder(SceneRecording):
         self._jw_logged = False
         self._margins = 0
 
-    def frame(self, sim, frame, detection) -> None:
+    def frame(self, sim, frame, measurement) -> None:
+        detection = measurement.detail
         rec, record = self.rec, sim.frames[-1]
         t = record["t"]
         rec.set_time(TIMELINE, duration=t)

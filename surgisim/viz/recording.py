@@ -153,8 +153,11 @@ class Recording:
         self.rec.log(entity, rr.EncodedImage(contents=jpeg.tobytes(), media_type=rr.MediaType.JPEG))
 
     def close(self) -> None:
-        self.rec.flush()
-        self.rec.disconnect()
+        """Write what is buffered and close the file (again: nothing)."""
+        if self.rec is not None:
+            self.rec.flush()
+            self.rec.disconnect()
+            self.rec = None
 
 
 class SceneRecording(Recording):
