@@ -15,7 +15,7 @@ demo: $(STAMP)
 	$(BIN)/surgisim run laparoscope_centering --record recordings/laparoscope_centering.rrd --progress
 
 test: $(STAMP)
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n auto --dist loadfile
 
 bench: $(STAMP)
 	$(BIN)/surgisim bench laparoscope_centering krupa_retrieval uncalibrated_reach alignment_task berry_navigation breathing_laparoscope endoscope_breathing heart_tracking --output bench-results.json
