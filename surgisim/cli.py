@@ -1,14 +1,18 @@
-"""Command line: surgisim list | run | snapshot | bench.
+"""Command line: surgisim list | run | snapshot | bench | sweep.
 
   surgisim list
   surgisim run NAME|PATH [--set section.key=value]... [--record PATH | --no-record]
                [--metrics PATH] [--seed N] [--duration S]
   surgisim snapshot NAME|PATH [--at S] [--output PATH] [--set section.key=value]... [--seed N]
   surgisim bench [NAME...] [--output bench-results.json]
+  surgisim sweep NAME|PATH --out DIR [--seeds A:B] [--grid section.key=V1,V2,...]... [--set ...]...
+               [--duration S] [--workers N] [--report METRIC...] [--resume] [--ray [ADDRESS]] [--progress]
 
 run exits 0 when every [expect] criterion holds, 1 when one fails (each is named), 2 on a user
 error (one line naming the file, or the option, the key and what was expected). Without --record
-or --no-record, each run writes a new recording, ./recordings/NAME-YYYYMMDD-HHMMSS.rrd.
+or --no-record, each run writes a new recording, ./recordings/NAME-YYYYMMDD-HHMMSS.rrd. sweep
+exits 0 when every run ran (the [expect] pass rate is its summary's), 1 when a run raised or its
+process died, 2 on a user error, before any run (docs/sweep.md).
 
 Only the scenario loader is imported up front: the tasks (PyBullet, Pinocchio), Rerun and
 filterpy load once a scenario is valid and a simulation is made, so listing, help and user
@@ -83,16 +87,22 @@ def _relabel(message: str, source: str, override: str, option: str) -> str:
 
 
 def _load(args) -> tuple:
-    """The scenario with the options' overrides, and those (override, option) pairs. A mistake in an
-    override is blamed on its option (the first override whose addition fails to load), one in the
-    file on the file. --seed and --duration on a closed-form task (no [run] table) are refused."""
+    """The scenario with the options' overrides, and those (override, option) pairs."""
     pairs = _overrides(args)
+    return _load_pairs(args.scenario, pairs), pairs
+
+
+def _load_pairs(scenario: str, pairs) -> scenario_mod.Scenario:
+    """The scenario with the overrides of (override, option) pairs. A mistake in an override is
+    blamed on its option (the first override whose addition fails to load), one in the file on the
+    file. A run key from an option other than --set (--seed, --duration) on a closed-form task (no
+    [run] table) is refused."""
     try:
-        return scenario_mod.load(args.scenario, tuple(text for text, _ in pairs)), pairs
+        return scenario_mod.load(scenario, tuple(text for text, _ in pairs))
     except ScenarioError as exc:
         error = exc
     try:
-        loaded = scenario_mod.load(args.scenario)
+        loaded = scenario_mod.load(scenario)
     except ScenarioError:
         raise error from None      # the file itself does not load: its message, as the loader gave it
     for i, (text, option) in enumerate(pairs):
@@ -100,7 +110,7 @@ def _load(args) -> tuple:
             raise ScenarioError(f"{option.split()[0]}: task {loaded.task!r} ({loaded.source}) runs in closed form, "
                                 f"without a [run] table") from None
         try:
-            loaded = scenario_mod.load(args.scenario, tuple(t for t, _ in pairs[:i + 1]))
+            loaded = scenario_mod.load(scenario, tuple(t for t, _ in pairs[:i + 1]))
         except ScenarioError as exc:
             raise ScenarioError(_relabel(str(exc), loaded.source, text, option)) from None
     raise error
@@ -262,6 +272,37 @@ def cmd_bench(args) -> int:
     return 0
 
 
+def cmd_sweep(args) -> int:
+    """The scenario over the grid's conditions and the seeds (surgisim/sweep/, docs/sweep.md): exits 0
+    when every run ran (whether its [expect] held is the summary's pass rate), 1 when a run raised or
+    its process died (its row has the error), 2 on a user error, before any run."""
+    from surgisim import sweep as sweep_mod
+
+    grid = {}
+    for text in args.grid or []:
+        key, values = sweep_mod.parse_grid(text)
+        if key in grid:
+            raise ScenarioError(f"--grid {text}: {key} is given by another --grid too")
+        grid[key] = values
+    seeds = sweep_mod.parse_seeds(args.seeds) if args.seeds is not None else None
+    plan = sweep_mod.plan(args.scenario, grid, seeds, args.set or (), args.duration, load=_load_pairs)
+    jobs = len(plan.jobs)
+    print(f"{plan.scenario}: {len(plan.conditions)} condition(s) x {len(plan.seeds)} seed(s) = {jobs} run(s), "
+          f"{'Ray at ' + args.ray if args.ray else f'{args.workers or os.cpu_count()} worker(s)'} -> {args.out}",
+          file=sys.stderr)
+    rows = sweep_mod.execute(plan, args.out, workers=args.workers, report=args.report or (), resume=args.resume,
+                             ray=args.ray, progress=sys.stderr.isatty() or args.progress)
+    print((Path(args.out) / "summary.md").read_text(), end="")
+    errors = sum(r["status"] == "error" for r in rows)
+    written = ", ".join(n for n in ("results.csv", "results.parquet", "summary.md", "summary.png")
+                        if (Path(args.out) / n).exists())
+    print(f"wrote {args.out}/{{{written}}}", file=sys.stderr)
+    if errors:
+        print(f"{errors} of {len(rows)} run(s) ended in an error (see the table's error column)", file=sys.stderr)
+        return 1
+    return 0
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="surgisim", description="Visual servoing of surgical scopes, simulated.")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -290,6 +331,25 @@ def main(argv=None) -> int:
     bench.add_argument("scenarios", nargs="*", default=["laparoscope_centering"])
     bench.add_argument("--output", default="bench-results.json")
     bench.set_defaults(func=cmd_bench)
+    sw = sub.add_parser("sweep", help="a scenario over a grid of overrides and seeds, in parallel: a table and a summary")
+    sw.add_argument("scenario", help="a scenario name (scenarios/NAME.toml) or a path to a .toml file")
+    sw.add_argument("--seeds", metavar="A:B", help="seeds A to B-1, or seeds and ranges separated by commas "
+                                                   "(0:5,9); default: the scenario's run.seed")
+    sw.add_argument("--grid", action="append", metavar="SECTION.KEY=V1,V2,...",
+                    help="values of a key (TOML literals, as --set reads them; a list as [a,b]); the runs cover "
+                         "the product of every --grid")
+    sw.add_argument("--set", action="append", metavar="SECTION.KEY=VALUE", help="override a value in every run")
+    sw.add_argument("--duration", type=float, metavar="S", help="simulated seconds (overrides run.duration_s)")
+    sw.add_argument("--out", required=True, metavar="DIR",
+                    help="folder of results.csv, results.parquet, summary.md, summary.png")
+    sw.add_argument("--workers", type=int, metavar="N", help="runs at once (default: the machine's cores)")
+    sw.add_argument("--report", nargs="+", action="extend", metavar="METRIC",
+                    help="metrics to summarize besides those the scenario's [expect] names")
+    sw.add_argument("--resume", action="store_true", help="complete the sweep in --out: run only its missing rows")
+    sw.add_argument("--ray", nargs="?", const="local", metavar="ADDRESS",
+                    help="run on Ray: a local instance, or the cluster at ADDRESS (auto, HOST:6379, ray://HOST:10001)")
+    sw.add_argument("--progress", action="store_true", help="show the progress line even when not on a terminal")
+    sw.set_defaults(func=cmd_sweep)
     args = parser.parse_args(argv)
     try:
         code = args.func(args)

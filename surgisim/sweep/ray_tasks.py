@@ -1,0 +1,50 @@
+"""The Ray backend: one Ray core task per run, on a local Ray instance or an existing cluster.
+
+address "local" starts a Ray instance on this machine with `workers` CPUs (stopped at the end);
+any other address is given to ray.init(address=...): "auto" (the cluster this machine belongs
+to), "HOST:6379", "ray://HOST:10001". A Ray already initialized by the caller is used as it is.
+Each task takes one CPU and runs runs.one_run, which every node imports from its own surgisim
+(the cluster's nodes need surgisim installed, and a scenario given as a path must exist at that
+path on them). A task whose worker dies is retried by Ray (its default, for a lost node); one
+that fails for good is a row with Ray's error. Ray is imported here and only here: it is an
+optional extra.
+"""
+from collections.abc import Callable
+
+from surgisim.errors import ScenarioError
+from surgisim.sweep.runs import THREAD_ENV, error_result, error_text, one_run
+
+INSTALL = "pip install 'surgisim[ray]'"
+
+
+def run_ray(jobs: list, address: str, workers: int, done: Callable[[object, dict], None]) -> None:
+    """Run each (job, scenario, overrides) of jobs as a Ray task; done(job, result) as each
+    finishes, in this process."""
+    try:
+        import ray
+    except ImportError:
+        raise ScenarioError(f"--ray: Ray is not installed here: {INSTALL}") from None
+
+    started = not ray.is_initialized()
+    if started:
+        options = {"num_cpus": workers} if address == "local" else {}
+        try:
+            ray.init(address=address, runtime_env={"env_vars": THREAD_ENV}, include_dashboard=False,
+                     log_to_driver=False, logging_level="ERROR", **options)
+        except (ConnectionError, ValueError, RuntimeError) as exc:
+            raise ScenarioError(f"--ray {address}: cannot start or reach Ray: {error_text(exc)}") from None
+    try:
+        task = ray.remote(num_cpus=1)(one_run)
+        pending = {task.remote(scenario, overrides): job for job, scenario, overrides in jobs}
+        while pending:
+            ready, _ = ray.wait(list(pending), num_returns=1)
+            for ref in ready:
+                job = pending.pop(ref)
+                try:
+                    result = ray.get(ref)
+                except ray.exceptions.RayError as exc:
+                    result = error_result(error_text(exc))
+                done(job, result)
+    finally:
+        if started:
+            ray.shutdown()
