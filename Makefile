@@ -8,7 +8,7 @@ STAMP := $(VENV)/.installed-stamp
 
 $(STAMP): pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
-	$(BIN)/python -m pip install --quiet --disable-pip-version-check -c constraints.txt -e '.[test]'
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check -c constraints.txt -e '.[test,ray]'
 	touch $(STAMP)
 
 demo: $(STAMP)
@@ -20,9 +20,10 @@ test: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/surgisim bench laparoscope_centering krupa_retrieval uncalibrated_reach alignment_task berry_navigation breathing_laparoscope endoscope_breathing heart_tracking --output bench-results.json
 
-# Long acceptance runs over seeds and conditions (ROBUSTNESS.md): hours on a 2-core machine.
+# Long acceptance runs over seeds and conditions with surgisim sweep (ROBUSTNESS.md): hours on a
+# 2-core machine. make robustness STUDIES="endoscope" ARGS="--seeds 0:2 --duration 5" for less.
 robustness: $(STAMP)
-	$(BIN)/python scripts/robustness.py $(STUDIES)
+	$(BIN)/python scripts/robustness.py $(STUDIES) $(ARGS)
 
 clean:
 	rm -rf $(VENV) recordings bench-results.json robustness

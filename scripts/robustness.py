@@ -1,28 +1,30 @@
-"""Acceptance over seeds and conditions (`make robustness`; ROBUSTNESS.md): each run in its own
-process (one PyBullet client each), the machine's cores in parallel. Every run's metrics and
-[expect] outcome go to robustness/STUDY.jsonl as it finishes; a summary per condition (runs,
-[expect] pass rate, median / p10 / p90 of the reported metrics) is printed and written to
-robustness/summary.md.
+"""Acceptance over seeds and conditions (`make robustness`; ROBUSTNESS.md), with surgisim sweep.
 
-  python scripts/robustness.py [STUDY ...] [--seeds 0:10] [--workers N]
+  python scripts/robustness.py [STUDY ...] [--seeds A:B] [--duration S] [--workers N] [--doc PATH]
 
-A study is a scenario, a grid of --set overrides (their product), seeds, and the metrics to
-report. Until `surgisim sweep` exists (its own issue), this script is the sweep.
+A study is a scenario, a grid of overrides (their product), fixed overrides, seeds and the
+metrics to report besides its [expect]'s. Each study is a sweep into robustness/STUDY/ (its
+results.csv and .parquet, summary.md, summary.png), resumed where an earlier `make robustness`
+stopped; its table (runs, [expect] pass rate, median [p10, p90]) then replaces the study's
+block in ROBUSTNESS.md, between the lines <!-- robustness: STUDY --> and <!-- end STUDY -->
+(appended at the end the first time), with the machine, the date and the commit. The rest of
+ROBUSTNESS.md, the measured notes written by hand, is left as it is.
 """
 import argparse
-import itertools
-import json
-import math
+import datetime
 import os
+import platform
+import re
+import subprocess
 import sys
-import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
-import numpy as np
+from surgisim.errors import ScenarioError
+from surgisim.sweep import execute, plan, summary
 
 ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "robustness"
+DOC = ROOT / "ROBUSTNESS.md"
 
 HEART_METRICS = ("residual_ratio", "residual_ratio_whole", "residual_offset_mm", "freq_error_ratio",
                  "time_unlocked_s", "recovery_beats", "step_residual_ratio")
@@ -45,95 +47,75 @@ for name in ("laparoscope_centering", "krupa_retrieval", "uncalibrated_reach", "
 STUDIES["breathing_seeds"] = dict(scenario="breathing_laparoscope", seeds=range(10), metrics=("residual_ratio",))
 
 
-def one_run(scenario: str, overrides: tuple, seed: int) -> dict:
-    """Metrics and [expect] outcome of one run (in a worker process)."""
-    from surgisim.errors import ScenarioError
-    from surgisim.scenario import load
-    from surgisim.tasks import make_simulation
-
-    start = time.perf_counter()
-    row = {"scenario": scenario, "overrides": list(overrides), "seed": seed}
+def machine() -> str:
+    """The CPU, its cores, the memory and Python, as the benchmarks name them."""
+    model = platform.processor() or platform.machine()
     try:
-        sc = load(scenario, overrides + (f"run.seed={seed}",))
-        sim = make_simulation(sc)
-        try:
-            metrics = sim.run()
-        finally:
-            sim.close()
-        failed = [str(c) for c in sc.expect if not c.holds(metrics)]
-        row.update(metrics=metrics, passed=not failed, failed=failed)
-    except (ScenarioError, Exception) as exc:   # a run that raises is a row with its error
-        row.update(error=f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}", passed=False)
-    row["wall_s"] = time.perf_counter() - start
-    return row
+        cpuinfo = Path("/proc/cpuinfo").read_text()
+        model = re.search(r"model name\s*:\s*(.+)", cpuinfo).group(1).strip()
+        memory = int(re.search(r"MemTotal:\s*(\d+)", Path("/proc/meminfo").read_text()).group(1)) / 2**20
+        model += f", {os.cpu_count()} cores, {memory:.0f} GiB"
+    except (OSError, AttributeError):
+        model += f", {os.cpu_count()} cores"
+    return f"{model}, Python {platform.python_version()}"
 
 
-def conditions(study: dict) -> list[tuple]:
-    keys = list(study.get("grid", {}))
-    fixed = tuple(study.get("fixed", ()))
-    return [fixed + tuple(f"{k}={v}" for k, v in zip(keys, values))
-            for values in itertools.product(*(study["grid"][k] for k in keys))] if keys else [fixed]
+def commit() -> str:
+    """The checkout's commit, '+ changes' when the work tree differs; 'unknown' outside git."""
+    def git(*args):
+        return subprocess.run(["git", "-C", str(ROOT), *args], capture_output=True, text=True).stdout.strip()
+
+    head = git("rev-parse", "--short", "HEAD")
+    return (head + (" + changes" if git("status", "--porcelain", "--untracked-files=no") else "")) if head else "unknown"
 
 
-def summary(name: str, study: dict, rows: list[dict]) -> list[str]:
-    lines = [f"### {name} ({study['scenario']}, seeds {min(study['seeds'])}-{max(study['seeds'])})", "",
-             "| condition | runs | [expect] passed | " + " | ".join(f"{m} median [p10, p90]" for m in study["metrics"]) + " |",
-             "|---" * (3 + len(study["metrics"])) + "|"]
-    for condition in conditions(study):
-        these = [r for r in rows if tuple(r["overrides"]) == condition]
-        if not these:
-            continue
-        cells = []
-        for metric in study["metrics"]:
-            v = np.array([r["metrics"].get(metric) for r in these if "metrics" in r and r["metrics"].get(metric) is not None],
-                         dtype=float)
-            cells.append(f"{np.median(v):.3g} [{np.percentile(v, 10):.3g}, {np.percentile(v, 90):.3g}]" if v.size else "-")
-        passed = sum(r["passed"] for r in these)
-        errors = sum("error" in r for r in these)
-        label = " ".join(c for c in condition if c not in study.get("fixed", ())) or "as shipped"
-        lines.append(f"| {label} | {len(these)} | {passed}/{len(these)}" + (f" ({errors} errors)" if errors else "")
-                     + " | " + " | ".join(cells) + " |")
-    failed = sorted({f for r in rows for f in r.get("failed", []) + ([r["error"]] if "error" in r else [])})
-    if failed:
-        lines += ["", "Failed criteria and errors seen: " + "; ".join(failed)]
-    return lines + [""]
+def block(name: str, command: str, table: str, description: str) -> str:
+    return (f"<!-- robustness: {name} -->\n### {name}\n\n`{command}` on {datetime.date.today().isoformat()}, "
+            f"{machine()}, code {commit()}: {description}\n\n{table}<!-- end {name} -->")
+
+
+def replace_block(doc: str, name: str, text: str) -> str:
+    """doc with the study's block replaced by text, or text appended when it has none."""
+    pattern = re.compile(rf"<!-- robustness: {re.escape(name)} -->.*?<!-- end {re.escape(name)} -->", re.S)
+    if pattern.search(doc):
+        return pattern.sub(lambda _: text, doc)
+    return doc.rstrip("\n") + "\n\n" + text + "\n"
 
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("studies", nargs="*", default=list(STUDIES), help=f"of {', '.join(STUDIES)}")
     parser.add_argument("--seeds", help="A:B, overriding the studies' seeds")
+    parser.add_argument("--duration", type=float, help="simulated seconds of every run (shorter: a trial)")
     parser.add_argument("--workers", type=int, default=os.cpu_count())
+    parser.add_argument("--doc", type=Path, default=DOC, help="the Markdown file whose blocks are rewritten")
+    parser.add_argument("--out", type=Path, default=OUT, help="the folder of the studies' sweeps")
     args = parser.parse_args(argv)
     unknown = [s for s in args.studies if s not in STUDIES]
     if unknown:
         print(f"robustness: unknown study {unknown[0]!r}: expected one of {', '.join(STUDIES)}", file=sys.stderr)
         return 2
-    OUT.mkdir(exist_ok=True)
-    report = ["# Robustness summary", ""]
+    errors = 0
     for name in args.studies:
-        study = dict(STUDIES[name])
-        if args.seeds:
-            a, b = (int(x) for x in args.seeds.split(":"))
-            study["seeds"] = range(a, b)
-        jobs = [(study["scenario"], c, s) for c in conditions(study) for s in study["seeds"]]
-        path = OUT / f"{name}.jsonl"
-        rows = []
-        with path.open("w") as out, ProcessPoolExecutor(args.workers) as pool:
-            futures = [pool.submit(one_run, *job) for job in jobs]
-            for i, future in enumerate(as_completed(futures), 1):
-                row = future.result()
-                rows.append(row)
-                out.write(json.dumps(row, default=lambda x: None if isinstance(x, float) and not math.isfinite(x) else str(x)) + "\n")
-                out.flush()
-                print(f"\r{name}: {i}/{len(jobs)} runs, {sum(not r['passed'] for r in rows)} not passing", end="",
-                      file=sys.stderr, flush=True)
-        print(file=sys.stderr)
-        lines = summary(name, study, rows)
-        print("\n".join(lines))
-        report += lines
-    (OUT / "summary.md").write_text("\n".join(report))
-    return 0
+        study = STUDIES[name]
+        try:
+            swept = plan(study["scenario"], study.get("grid"), args.seeds or study["seeds"], study.get("fixed", ()),
+                         args.duration)
+            rows = execute(swept, args.out / name, workers=args.workers, report=study["metrics"],
+                           resume=(args.out / name / "results.csv").exists(), progress=True)
+        except ScenarioError as exc:
+            print(f"robustness: {name}: {exc}", file=sys.stderr)
+            return 2
+        errors += sum(r["status"] == "error" for r in rows)
+        command = f"python scripts/robustness.py {name}" + "".join(
+            f" {flag} {value:g}" if isinstance(value, float) else f" {flag} {value}"
+            for flag, value in (("--seeds", args.seeds), ("--duration", args.duration)) if value is not None)
+        table = summary.table(swept, rows, summary.summarized(swept, list(study["metrics"])))
+        print(f"## {name}\n\n{table}")
+        args.doc.write_text(replace_block(args.doc.read_text(), name,
+                                          block(name, command, table, summary.describe(swept, rows))))
+    print(f"wrote {args.doc} and {args.out}/", file=sys.stderr)
+    return 1 if errors else 0
 
 
 if __name__ == "__main__":

@@ -286,10 +286,10 @@ def cmd_sweep(args) -> int:
         grid[key] = values
     seeds = sweep_mod.parse_seeds(args.seeds) if args.seeds is not None else None
     plan = sweep_mod.plan(args.scenario, grid, seeds, args.set or (), args.duration, load=_load_pairs)
-    jobs = len(plan.jobs)
-    print(f"{plan.scenario}: {len(plan.conditions)} condition(s) x {len(plan.seeds)} seed(s) = {jobs} run(s), "
-          f"{'Ray at ' + args.ray if args.ray else f'{args.workers or os.cpu_count()} worker(s)'} -> {args.out}",
-          file=sys.stderr)
+    if args.ray:
+        from surgisim.sweep.ray_tasks import import_ray
+
+        import_ray()     # not installed: one line, before anything is said or made
     rows = sweep_mod.execute(plan, args.out, workers=args.workers, report=args.report or (), resume=args.resume,
                              ray=args.ray, progress=sys.stderr.isatty() or args.progress)
     print((Path(args.out) / "summary.md").read_text(), end="")

@@ -201,3 +201,12 @@ def test_a_user_error_imports_neither_the_table_nor_the_plots_nor_ray(tmp_path):
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=HANG_S)
     assert done.returncode == 0, done.stderr
     assert done.stdout == "\n", done.stdout
+
+
+def test_without_ray_installed_ray_is_one_line_telling_how_to_install_it(tmp_path, capsys, monkeypatch):
+    monkeypatch.setitem(sys.modules, "ray", None)       # import ray raises ImportError
+    out = tmp_path / "out"
+    assert cli.main(["sweep", "laparoscope_centering", "--ray", "--duration", "0.1", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err == "surgisim: error: --ray: Ray is not installed here: pip install 'surgisim[ray]'\n"
+    assert not out.exists()

@@ -55,6 +55,10 @@ def execute(plan: Plan, out: str | Path, *, workers: int | None = None, report: 
     workers = (os.cpu_count() or 1) if workers is None else workers
     if workers < 1:
         raise ScenarioError(f"--workers {workers}: expected 1 or more")
+    if ray is not None:
+        from surgisim.sweep.ray_tasks import import_ray
+
+        import_ray()     # not installed: said before the folder is made
     keys = [k for k, _ in plan.grid]
     spec = {"scenario": plan.scenario, "overrides": list(plan.overrides),
             "grid": {k: list(v) for k, v in plan.grid}, "seeds": list(plan.seeds)}
@@ -68,6 +72,9 @@ def execute(plan: Plan, out: str | Path, *, workers: int | None = None, report: 
     if progress:
         from surgisim.sweep.progress import Progress
 
+        where = f"Ray ({ray})" if ray is not None else f"{workers} worker process(es)"
+        print(f"{plan.scenario}: {len(plan.conditions)} condition(s) x {len(plan.seeds)} seed(s) = {len(plan.jobs)} "
+              f"run(s), {len(plan.jobs) - len(todo)} already in {out}, {len(todo)} to run on {where}", file=sys.stderr)
         bar = Progress(sys.stderr, len(plan.jobs), [table.rows[key(j)] for j in plan.jobs if key(j) in table.rows])
 
     def done(job, result: dict) -> None:
@@ -96,7 +103,7 @@ def write_summary(plan: Plan, rows: list[dict], out: Path, report: list[str]) ->
     """summary.md and summary.png in out: the [expect]'s metrics, then the reported ones."""
     from surgisim.sweep import summary
 
-    metrics = list(dict.fromkeys(plan.expected + report))
+    metrics = summary.summarized(plan, report)
     (out / "summary.md").write_text(summary.markdown(plan, rows, metrics))
     if not summary.plot(plan, rows, metrics, out / "summary.png"):
         (out / "summary.png").unlink(missing_ok=True)

@@ -17,14 +17,19 @@ from surgisim.sweep.runs import THREAD_ENV, error_result, error_text, one_run
 INSTALL = "pip install 'surgisim[ray]'"
 
 
-def run_ray(jobs: list, address: str, workers: int, done: Callable[[object, dict], None]) -> None:
-    """Run each (job, scenario, overrides) of jobs as a Ray task; done(job, result) as each
-    finishes, in this process."""
+def import_ray():
+    """The ray module, or a one-line error telling how to install it."""
     try:
         import ray
     except ImportError:
         raise ScenarioError(f"--ray: Ray is not installed here: {INSTALL}") from None
+    return ray
 
+
+def run_ray(jobs: list, address: str, workers: int, done: Callable[[object, dict], None]) -> None:
+    """Run each (job, scenario, overrides) of jobs as a Ray task; done(job, result) as each
+    finishes, in this process."""
+    ray = import_ray()
     started = not ray.is_initialized()
     if started:
         options = {"num_cpus": workers} if address == "local" else {}

@@ -27,6 +27,11 @@ def _stats(values: np.ndarray) -> str:
     return f"{p50:.4g} [{p10:.4g}, {p90:.4g}]"
 
 
+def summarized(plan: Plan, report: list[str]) -> list[str]:
+    """The metrics a summary shows: those the [expect] names, then the reported ones."""
+    return list(dict.fromkeys(plan.expected + list(report)))
+
+
 def by_condition(plan: Plan, rows: list[dict]) -> dict:
     """The rows of each of the plan's conditions, in the plan's order."""
     keys = [k for k, _ in plan.grid]
@@ -39,14 +44,23 @@ def by_condition(plan: Plan, rows: list[dict]) -> dict:
 
 
 def markdown(plan: Plan, rows: list[dict], metrics: list[str]) -> str:
-    """The summary table, what the sweep was, and the failed criteria and errors seen."""
+    """summary.md: a heading, what the sweep was, and its table."""
+    return f"# Sweep of {plan.scenario}\n\n{describe(plan, rows)}\n\n{table(plan, rows, metrics)}"
+
+
+def describe(plan: Plan, rows: list[dict]) -> str:
+    """What the sweep was, in a sentence: scenario, conditions, seeds, runs, overrides."""
     seeds = [s for s in plan.seeds if s is not None]
     what = [f"scenario `{plan.scenario}`", f"{len(plan.conditions)} condition(s)",
             f"seeds {_ranges(seeds)}" if seeds else "no seeds (closed form)", f"{len(rows)} run(s)"]
     if plan.overrides:
         what.append("overrides " + " ".join(f"`{o}`" for o in plan.overrides))
-    lines = [f"# Sweep of {plan.scenario}", "", ", ".join(what) + ".", "",
-             "| condition | runs | [expect] passed | errors | " + " | ".join(f"{m} median [p10, p90]" for m in metrics) + " |",
+    return ", ".join(what) + "."
+
+
+def table(plan: Plan, rows: list[dict], metrics: list[str]) -> str:
+    """The table per condition, then the failed criteria and the errors seen, with their counts."""
+    lines = ["| condition | runs | [expect] passed | errors | " + " | ".join(f"{m} median [p10, p90]" for m in metrics) + " |",
              "|---" * (4 + len(metrics)) + "|"]
     for condition, these in by_condition(plan, rows).items():
         passed = sum(r["status"] == "passed" for r in these)
