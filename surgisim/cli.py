@@ -290,8 +290,13 @@ def cmd_sweep(args) -> int:
         from surgisim.sweep.ray_tasks import import_ray
 
         import_ray()     # not installed: one line, before anything is said or made
-    rows = sweep_mod.execute(plan, args.out, workers=args.workers, report=args.report or (), resume=args.resume,
-                             ray=args.ray, progress=sys.stderr.isatty() or args.progress)
+    try:
+        rows = sweep_mod.execute(plan, args.out, workers=args.workers, report=args.report or (), resume=args.resume,
+                                 ray=args.ray, progress=sys.stderr.isatty() or args.progress)
+    except KeyboardInterrupt:
+        print(f"\ninterrupted: the finished runs are in {args.out}/results.csv; --resume runs the rest",
+              file=sys.stderr)
+        return 130
     print((Path(args.out) / "summary.md").read_text(), end="")
     errors = sum(r["status"] == "error" for r in rows)
     written = ", ".join(n for n in ("results.csv", "results.parquet", "summary.md", "summary.png")

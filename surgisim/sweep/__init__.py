@@ -84,11 +84,11 @@ def execute(plan: Plan, out: str | Path, *, workers: int | None = None, report: 
             bar.update(stored)
 
     try:
-        if ray is None:
+        if todo and ray is None:
             from surgisim.sweep.processes import run_local
 
             run_local(todo, workers, done)
-        else:
+        elif todo:
             from surgisim.sweep.ray_tasks import run_ray
 
             run_ray(todo, ray, workers, done)

@@ -36,7 +36,10 @@ def _alone(context, scenario: str, overrides: tuple) -> dict:
     except EOFError:
         process.join()
         code = process.exitcode
-        how = f"signal {signal.Signals(-code).name}" if code is not None and code < 0 else f"exit status {code}"
+        if code is not None and code < 0:
+            how = f"signal {signal.Signals(-code).name}" if -code in signal.valid_signals() else f"signal {-code}"
+        else:
+            how = f"exit status {code}"
         return error_result(f"the run's process died ({how})")
     finally:
         process.join()
