@@ -8,7 +8,8 @@ second sweep finds Ray's worker processes started, surgisim imported (Ray keeps 
 throughput = runs / the sweep's wall time (spawning the workers included); overhead per run =
 wall time x workers / runs - the runs' mean wall_s (what a run costs beyond itself: starting and
 feeding workers, the idle tail), per backend. The load averages before and after say what else
-ran on the machine.
+ran on the machine, and each phase's busy cores (the whole machine's, and those of processes
+other than this one and its workers; on a virtual machine, the cores its host took away).
 """
 import argparse
 import json
@@ -19,18 +20,37 @@ import tempfile
 import time
 from pathlib import Path
 
+import psutil
+
 from surgisim.sweep import sweep
 from surgisim.sweep.runs import THREAD_ENV
 
 
+def busy_s() -> float:
+    """CPU seconds the whole machine has spent busy since boot (all processes, all cores)."""
+    t = psutil.cpu_times()
+    return t.user + t.nice + t.system + getattr(t, "irq", 0) + getattr(t, "softirq", 0)
+
+
+def ours_s() -> float:
+    """CPU seconds of this process and its finished children (the pool's workers once joined)."""
+    t = os.times()
+    return t.user + t.system + t.children_user + t.children_system
+
+
 def timed(out: Path, runs: int, duration: float, workers: int, ray=None) -> dict:
-    start = time.perf_counter()
+    busy, ours, steal, start = busy_s(), ours_s(), psutil.cpu_times().steal, time.perf_counter()
     rows = sweep("laparoscope_centering", seeds=range(runs), duration=duration, out=out, workers=workers, ray=ray)
     wall = time.perf_counter() - start
+    busy, ours, steal = busy_s() - busy, ours_s() - ours, psutil.cpu_times().steal - steal
     assert all(r["status"] != "error" for r in rows), [r["error"] for r in rows]
     mean_run = statistics.mean(r["wall_s"] for r in rows)
     return {"workers": workers, "backend": "ray" if ray else "processes", "wall_s": wall, "runs_per_s": runs / wall,
             "mean_run_wall_s": mean_run, "overhead_per_run_s": wall * workers / runs - mean_run,
+            # the machine's busy cores over the sweep; for the local backend also what other processes
+            # used (Ray's own processes are not this process's joined children: all of Ray counts as other)
+            "machine_busy_cores": busy / wall, "other_processes_cores": (busy - ours) / wall,
+            "stolen_cores": steal / wall,     # a virtual machine's cores that its host gave to others
             "rows": [{k: r[k] for k in ("seed", "wall_s", "final_error_px")} for r in rows]}
 
 
