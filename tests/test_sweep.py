@@ -112,7 +112,8 @@ def test_resume_runs_only_the_missing_rows(centering, tmp_path):
 
 
 def test_the_local_ray_backend_gives_the_same_rows(centering, tmp_path):
-    pytest.importorskip("ray")
+    if not hasattr(pytest.importorskip("ray"), "remote"):     # a folder named ray (Ray's /tmp/ray), not Ray
+        pytest.skip("Ray is not installed")
     *_, single = centering
     rows = sweep("laparoscope_centering", seeds="0:2", grid={"controller.gain": list(GAINS)}, duration=DURATION,
                  out=tmp_path / "ray", workers=2, ray="local")

@@ -22,7 +22,9 @@ def import_ray():
     try:
         import ray
     except ImportError:
-        raise ScenarioError(f"--ray: Ray is not installed here: {INSTALL}") from None
+        ray = None
+    if not hasattr(ray, "remote"):   # None, or a folder named ray on the path (Ray's own /tmp/ray), not Ray
+        raise ScenarioError(f"--ray: Ray is not installed here: {INSTALL}")
     return ray
 
 
