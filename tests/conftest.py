@@ -78,3 +78,13 @@ def cli_metrics(scenario: str, folder, timeout_s: float) -> dict:
                           capture_output=True, text=True, timeout=timeout_s)
     assert done.returncode == 0, done.stdout + done.stderr
     return json.loads(out.read_text())
+
+
+#: Test files whose runs take minutes, started first so that parallel workers (make test runs
+#: pytest-xdist, a file per worker) finish together instead of one waiting on the longest.
+LONGEST_FIRST = ("test_heart.py", "test_breathing.py", "test_krupa.py", "test_alignment.py")
+
+
+def pytest_collection_modifyitems(items):
+    rank = {name: i for i, name in enumerate(LONGEST_FIRST)}
+    items.sort(key=lambda item: rank.get(item.path.name, len(rank)))   # stable: the rest keep their order
