@@ -9,7 +9,6 @@ Keys, defaults and allowed values come from the dataclasses, units and meanings 
 """
 import argparse
 import dataclasses
-import math
 import re
 import sys
 from pathlib import Path
@@ -17,6 +16,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from surgisim.fields import bounds  # noqa: E402
 from surgisim.scenario import _with_part  # noqa: E402
 from surgisim.tasks import TASKS  # noqa: E402
 
@@ -344,27 +344,17 @@ def toml(value) -> str:
     return number(value)
 
 
-def bounds(meta: dict) -> str:
-    lo, hi = meta.get("lo", -math.inf), meta.get("hi", math.inf)
-    parts = []
-    if lo > -math.inf:
-        parts.append(f"{'>' if meta.get('lo_open') else '>='} {number(lo)}")
-    if hi < math.inf:
-        parts.append(f"<= {number(hi)}")
-    return ", ".join(parts)
-
-
 def allowed(meta: dict) -> str:
     kind = meta["kind"]
     if kind in ("float", "int"):
         if meta.get("options"):
             return " or ".join(map(number, meta["options"]))
-        return " ".join(filter(None, ("integer" if kind == "int" else "number", bounds(meta))))
+        return " ".join(filter(None, ("integer" if kind == "int" else "number", bounds(meta, ", "))))
     if kind == "choice":
         return ", ".join(f"`{o}`" for o in meta["options"]) if meta["options"] else "a link name"
     if kind == "vector":
         what = f"{meta['n']} numbers" if meta["n"] else "numbers"
-        each = bounds(meta)
+        each = bounds(meta, ", ")
         return what + (f", each {each}" if each else "") + (", or []" if meta["allow_empty"] else "")
     if kind == "rows":
         return f"rows of {meta['width']} numbers"

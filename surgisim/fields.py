@@ -66,6 +66,17 @@ def image(default):
     return _spec(default, "image")
 
 
+def bounds(meta: dict, sep: str = " and ") -> str:
+    """A field's numeric bounds in words (">= 0 and <= 1"), "" when it has none."""
+    lo, hi = meta.get("lo", -math.inf), meta.get("hi", math.inf)
+    parts = []
+    if lo > -math.inf:
+        parts.append(f"{'>' if meta.get('lo_open') else '>='} {lo:g}")
+    if hi < math.inf:
+        parts.append(f"<= {hi:g}")
+    return sep.join(parts)
+
+
 def plain_rules(default, default_factory=None) -> dict | None:
     """The rules of a field declared without these helpers (a user's `gain: float = 1.0`): any
     value of the default's type; None for a default of another type."""
@@ -91,21 +102,12 @@ def check_value(where: str, key: str, value, meta: dict, base: Path | None = Non
     def fail(expected):
         raise ScenarioError(f"{where}: {key}: expected {expected}, got {value!r}")
 
-    def bounds_text():
-        lo, hi = meta.get("lo", -math.inf), meta.get("hi", math.inf)
-        parts = []
-        if lo > -math.inf:
-            parts.append(f"{'>' if meta.get('lo_open') else '>='} {lo:g}")
-        if hi < math.inf:
-            parts.append(f"<= {hi:g}")
-        return " and ".join(parts)
-
     def in_bounds(x):
         lo, hi = meta.get("lo", -math.inf), meta.get("hi", math.inf)
         return (x > lo if meta.get("lo_open") else x >= lo) and x <= hi
 
     if kind in ("float", "int"):
-        what = ("an integer" if kind == "int" else "a finite number") + (f" {bounds_text()}" if bounds_text() else "")
+        what = ("an integer" if kind == "int" else "a finite number") + (f" {bounds(meta)}" if bounds(meta) else "")
         if meta.get("options"):
             what = "one of " + ", ".join(map(str, meta["options"]))
         if not _number(value) or (kind == "int" and not isinstance(value, int)) or not math.isfinite(value) \
@@ -139,7 +141,7 @@ def check_value(where: str, key: str, value, meta: dict, base: Path | None = Non
         if (not value and not meta["allow_empty"]) or (value and n and len(value) != n):
             fail(what)
         if not all(in_bounds(x) for x in value):
-            fail(f"{what}, each {bounds_text()}")
+            fail(f"{what}, each {bounds(meta)}")
         return tuple(float(x) for x in value)
     if kind == "names":
         if not isinstance(value, list) or not all(isinstance(x, str) for x in value):
