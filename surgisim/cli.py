@@ -9,8 +9,12 @@
                [--duration S] [--workers N] [--report METRIC...] [--resume] [--ray [ADDRESS]] [--progress]
 
 run exits 0 when every [expect] criterion holds, 1 when one fails (each is named), 2 on a user
-error (one line naming the file, or the option, the key and what was expected). Without --record
-or --no-record, each run writes a new recording, ./recordings/NAME-YYYYMMDD-HHMMSS.rrd. sweep
+error (one line naming the file, or the option, the key and what was expected). Ctrl-C (SIGINT)
+or SIGTERM ends a run at the end of its step: the metrics so far are printed and written (marked
+"interrupted"), the recording closed, exit 130 (143). A part that raises (a user's controller,
+perception or observer) ends it the same way, with the part named and its traceback, exit 1.
+Without --record or --no-record, each run writes a new recording,
+./recordings/NAME-YYYYMMDD-HHMMSS.rrd. sweep
 exits 0 when every run ran (the [expect] pass rate is its summary's), 1 when a run raised or its
 process died, 2 on a user error, before any run (docs/sweep.md).
 
@@ -30,6 +34,7 @@ from pathlib import Path
 
 from surgisim import scenario as scenario_mod
 from surgisim.errors import ScenarioError
+from surgisim.interrupt import Interrupted, PartFailure, StopRequests, exit_status
 
 #: Where run writes its recording without --record: relative to the current folder.
 RECORDINGS = Path("recordings")
@@ -190,23 +195,25 @@ def cmd_run(args) -> int:
     if settle is not None and sc.run.duration_s <= settle(sc):
         print(f"note: the run ends at {sc.run.duration_s:g} s, before the task's settled metrics start "
               f"({settle(sc):g} s): those (residual_ratio, rms_residual_*) will be '-'", file=sys.stderr)
+    failure = None
     try:
-        with _blamed(sc.source, pairs):
-            metrics = sim.run(progress=_progress(sys.stderr) if sys.stderr.isatty() or args.progress else None)
+        with _blamed(sc.source, pairs), StopRequests() as stop:
+            metrics = sim.run(progress=_progress(sys.stderr) if sys.stderr.isatty() or args.progress else None,
+                              stop=stop)
+    except PartFailure as exc:
+        failure, metrics = exc, exc.metrics
     finally:
         sim.close()   # closes its observers, the recorder with them: what was recorded is kept
-
-    print(f"{'metric':28s} value")
-    for key, value in metrics.items():
-        print(f"{key:28s} {_fmt(value)}")
-    if args.metrics:
-        try:
-            Path(args.metrics).write_text(json.dumps(metrics, indent=2) + "\n")
-        except OSError as exc:
-            raise ScenarioError(f"--metrics {args.metrics}: {exc.strerror}") from None
-    if record:
-        viewer = Path(sys.executable).parent / "rerun"
-        print(f"recording: {record}  (open it with: {viewer if viewer.exists() else 'rerun'} {record})")
+    interrupted = stop.name if getattr(sim, "stopped_early", False) else None
+    if interrupted:
+        print(f"\ninterrupted by {interrupted} at t = {sim.t:.4g} s: the metrics so far", file=sys.stderr)
+    _report(metrics, args.metrics, record, interrupted=interrupted, failed_part=failure and failure.part)
+    if failure is not None:
+        _show_failure(failure)
+        return 1
+    if interrupted:
+        print("[expect] not evaluated: the run did not reach its end", file=sys.stderr)
+        return exit_status(stop.signal)
     failed = []
     for c in sc.expect:
         holds = c.holds(metrics)
@@ -216,6 +223,44 @@ def cmd_run(args) -> int:
         print(f"{len(failed)} criterion(s) failed: " + "; ".join(str(c) for c in failed), file=sys.stderr)
         return 1
     return 0
+
+
+def _report(metrics: dict | None, metrics_path: str | None, record: Path | None, **marks) -> None:
+    """Print the metrics and write them as JSON (with the marks that are set: interrupted, the
+    failed part), and say where the recording is."""
+    if metrics is not None:
+        print(f"{'metric':28s} value")
+        for key, value in metrics.items():
+            print(f"{key:28s} {_fmt(value)}")
+    if metrics_path:
+        content = (metrics or {}) | {k: v for k, v in marks.items() if v}
+        try:
+            Path(metrics_path).write_text(json.dumps(content, indent=2) + "\n")
+        except OSError as exc:
+            raise ScenarioError(f"--metrics {metrics_path}: {exc.strerror}") from None
+    if record:
+        viewer = Path(sys.executable).parent / "rerun"
+        print(f"recording: {record}  (open it with: {viewer if viewer.exists() else 'rerun'} {record})")
+
+
+def _show_failure(failure) -> None:
+    """The part's own traceback from its first frame outside surgisim (the user's lines), then one
+    line saying what happened to the run."""
+    import traceback
+
+    cause = failure.__cause__
+    tb = cause.__traceback__
+    package = str(Path(__file__).resolve().parent)
+    frame = tb
+    while frame is not None and str(Path(frame.tb_frame.f_code.co_filename).resolve()).startswith(package):
+        frame = frame.tb_next
+    traceback.print_exception(type(cause), cause, frame or tb, file=sys.stderr)
+    if failure.t is None:
+        print(f"surgisim: error: {failure} (its traceback above): no run", file=sys.stderr)
+        return
+    kept = "the metrics so far above" if failure.metrics is not None else "no metrics could be computed"
+    print(f"surgisim: error: {failure} (its traceback above); the run stopped there: {kept}, the recording "
+          f"kept", file=sys.stderr)
 
 
 def cmd_snapshot(args) -> int:
@@ -291,10 +336,10 @@ def cmd_sweep(args) -> int:
     try:
         rows = sweep_mod.execute(plan, args.out, workers=args.workers, report=args.report or (), resume=args.resume,
                                  ray=args.ray, progress=sys.stderr.isatty() or args.progress)
-    except KeyboardInterrupt:
-        print(f"\ninterrupted: the finished runs are in {args.out}/results.csv; --resume runs the rest",
-              file=sys.stderr)
-        return 130
+    except Interrupted as exc:
+        print(f"\n{exc}: the finished runs are in {args.out}/results.csv, those stopped marked interrupted; "
+              f"--resume runs the rest", file=sys.stderr)
+        return exit_status(exc.signal)
     print((Path(args.out) / "summary.md").read_text(), end="")
     errors = sum(r["status"] == "error" for r in rows)
     written = ", ".join(n for n in ("results.csv", "results.parquet", "summary.md", "summary.png")
@@ -361,6 +406,12 @@ def main(argv=None) -> int:
     except ScenarioError as exc:
         print(f"surgisim: error: {exc}", file=sys.stderr)
         return 2
+    except PartFailure as exc:    # a user's part raised as it was built
+        _show_failure(exc)
+        return 1
+    except KeyboardInterrupt:     # Ctrl-C outside a run's steps (loading, building the world)
+        print("\ninterrupted", file=sys.stderr)
+        return 130
     except BrokenPipeError:
         # The reader went away (surgisim list | head -3): the rest of the output goes nowhere, and
         # Python's flush at exit finds no broken pipe to report (docs.python.org, signal: SIGPIPE).

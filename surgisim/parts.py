@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from surgisim.errors import ScenarioError
+from surgisim.interrupt import building
 
 
 @dataclass(frozen=True)
@@ -92,6 +93,8 @@ def _import(module_name: str, folders: tuple):
 
 #: The parts a table may name by a key of that name, and the method each must have.
 PART_KEYS = {"law": "command(t, measurement, encoders)", "perception": "perceive(frame)"}
+#: The role in a run of the part each key names.
+ROLES = {"law": "controller", "perception": "perception"}
 
 
 def part_class(spec: str, key: str, where: str) -> type:
@@ -112,7 +115,8 @@ def build_part(table, section: str, key: str, where: str, context):
     """The part that the key of the table [section] names (e.g. controller.law), built as
     Class(params, context) with its own keys read from the validated table."""
     cls = part_class(getattr(table, key), f"{section}.{key}", where)
-    return cls(part_params(cls, table), context)
+    with building(ROLES[key], cls):
+        return cls(part_params(cls, table), context)
 
 
 def part_params(cls: type, table) -> object:

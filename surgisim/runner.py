@@ -20,6 +20,7 @@ still) and the observers (recorders and metrics). The loop owns time. Every phys
 Ground truth goes to the history and the metrics, never to the controller. A task (surgisim/tasks/)
 subclasses Loop with its world's content, its plant, perception, controller and metrics.
 """
+import contextlib
 import math
 import time
 from collections import deque
@@ -31,6 +32,7 @@ from surgisim.camera.acquisition import Acquisition, Frame
 from surgisim.camera.model import Intrinsics, column_major, gl_projection, gl_view
 from surgisim.errors import ScenarioError, loading
 from surgisim.fields import resolve
+from surgisim.interrupt import PartFailure, building
 from surgisim.linalg import homogeneous, rpy_matrix
 from surgisim.parts import find_class
 from surgisim.plants.fulcrum import FulcrumPlant
@@ -79,14 +81,16 @@ def steps(period: float, dt: float) -> int:
     return int(round(period / dt))
 
 
-def run_steps(step, n_steps: int, progress=None) -> float:
-    """Call step() n_steps times, reporting the fraction done to progress; the wall time (s)."""
-    start = time.perf_counter()
+def run_steps(step, n_steps: int, progress=None, stop=None) -> int:
+    """Call step() n_steps times, reporting the fraction done to progress, until stop() (polled
+    between steps: interrupt.StopRequests) asks to end; the number of steps taken."""
     for i in range(n_steps):
+        if stop is not None and stop():
+            return i
         step()
         if progress is not None:
             progress((i + 1) / n_steps)
-    return time.perf_counter() - start
+    return n_steps
 
 
 class Loop:
@@ -119,7 +123,7 @@ class Loop:
         self.controller = None
         self.context = None                # what the task tells a law (parts.ControlContext)
         self.measurement = None            # the latest from perception
-        self.observers: list = [find_class(spec, "run.observers", sc.source)() for spec in sc.run.observers]
+        self.observers: list = [self._observer(spec) for spec in sc.run.observers]
         if recorder is not None:              # a Rerun recorder (viz/) is an observer like the others
             self.observers.append(recorder)
         self.organ: MovingOrgan | None = None
@@ -128,20 +132,44 @@ class Loop:
         self._commands: deque = deque()
         self.history = History()
         self.rejected_commands = 0
+        self.stopped_early = False         # run() ended by its stop() before the duration
 
     @property
     def t(self) -> float:
         return self.n * self.dt
+
+    def _observer(self, spec: str):
+        cls = find_class(spec, "run.observers", self.scenario.source)
+        with building("observer", cls):
+            return cls()
 
     def attach(self, observer) -> None:
         """Add an observer (parts.py) to the run; its start(sim) is called at the first step."""
         self.observers.append(observer)
 
     def close(self) -> None:
+        """Close the observers (a recorder writes what it holds), then free PyBullet."""
         for observer in self.observers:
             if hasattr(observer, "close"):
                 observer.close()
         self.scene.close()
+
+    @contextlib.contextmanager
+    def guarded(self, role: str, part):
+        """Blame what the part raises on it: interrupt.PartFailure (its role, class, the time),
+        caused by the part's exception. A failure already blamed passes through."""
+        try:
+            yield
+        except PartFailure:
+            raise
+        except Exception as exc:
+            raise PartFailure(role, part, self.t) from exc
+
+    def _notify(self, hook: str, *args) -> None:
+        for observer in self.observers:
+            if hasattr(observer, hook):
+                with self.guarded("observer", observer):
+                    getattr(observer, hook)(self, *args)
 
     def render(self, wMc: np.ndarray) -> np.ndarray:
         """The camera's RGB image from pose wMc."""
@@ -210,8 +238,13 @@ class Loop:
         """Vision on a delivered frame: the perception's measurement, which the controller reads
         (and learns from, if it has measure())."""
         self.measurement = self.perception.perceive(frame)
+        self.inform_controller()
+
+    def inform_controller(self) -> None:
+        """Give the controller the new measurement, if it learns per frame (its measure())."""
         if hasattr(self.controller, "measure"):
-            self.controller.measure(self.measurement)
+            with self.guarded("controller", self.controller):
+                self.controller.measure(self.measurement)
 
     def command(self) -> np.ndarray | None:
         """The plant's command from the latest measurement and the encoders; None: hold still."""
@@ -242,13 +275,13 @@ class Loop:
     def _deliver(self, frame: Frame) -> None:
         self.history.frame_t.append(frame.t)
         self.history.wMc.append(frame.truth["wMc"])
-        self.process(frame)
-        for observer in self.observers:
-            if hasattr(observer, "frame"):
-                observer.frame(self, frame, self.measurement)
+        with self.guarded("perception", self.perception if self.perception is not None else self):
+            self.process(frame)
+        self._notify("frame", frame, self.measurement)
 
     def _control(self) -> None:
-        command = self.command()
+        with self.guarded("controller", self.controller):
+            command = self.command()
         if command is not None and not np.all(np.isfinite(command)):  # never let a NaN reach the plant
             command = None
             self.rejected_commands += 1
@@ -262,9 +295,7 @@ class Loop:
     def step(self) -> None:
         """Advance one physics step (see the module docstring)."""
         if self.n == 0:
-            for observer in self.observers:
-                if hasattr(observer, "start"):
-                    observer.start(self)
+            self._notify("start")
         if self.organ is not None and self.organ.motion is not None:
             self.organ.update(self.organ_body, self.t)
         self._actuate()
@@ -280,14 +311,21 @@ class Loop:
         self.n += 1
         if control_step:  # the state reached at the end of this step, stamped with its time
             self.history.q.append(self.plant.encoders())
-            for observer in self.observers:
-                if hasattr(observer, "state"):
-                    observer.state(self)
+            self._notify("state")
 
-    def run(self, duration: float | None = None, progress=None) -> dict:
-        """Step for duration seconds (the scenario's by default); returns the metrics."""
+    def run(self, duration: float | None = None, progress=None, stop=None) -> dict:
+        """Step for duration seconds (the scenario's by default), or until stop() asks to end
+        (interrupt.StopRequests: self.stopped_early says so); returns the metrics so far. A part
+        that raises ends the run with interrupt.PartFailure, the metrics so far in it."""
         n_steps = steps(duration if duration is not None else self.scenario.run.duration_s, self.dt)
-        return self.metrics(run_steps(self.step, n_steps, progress))
+        start = time.perf_counter()
+        try:
+            self.stopped_early = run_steps(self.step, n_steps, progress, stop) < n_steps
+        except PartFailure as failure:
+            with contextlib.suppress(Exception):     # what can be computed of the state the part left
+                failure.metrics = self.metrics(time.perf_counter() - start)
+            raise
+        return self.metrics(time.perf_counter() - start)
 
     def metrics(self, wall_time_s: float) -> dict:
         """The task's metrics (its Task.metrics), None where undefined."""
@@ -302,5 +340,6 @@ class Loop:
         for observer in self.observers:   # metrics of their own, declared in their METRICS
             if hasattr(observer, "metrics"):
                 names += tuple(n for n in getattr(observer, "METRICS", ()) if n not in names)
-                out.update(observer.metrics(self))
+                with self.guarded("observer", observer):
+                    out.update(observer.metrics(self))
         return reported(out, names)

@@ -149,9 +149,9 @@ def test_the_endoscope_recording_shows_the_liver_breathing(tmp_path, make_sim):
 
 
 def test_the_recording_does_not_depend_on_the_machines_speed(tmp_path, make_sim):
-    """The same run, once with the recorder held up for 0.25 s (more than Rerun's 200 ms flush tick)
-    every tenth state, as on a loaded machine: the same chunks, the same size (within 1 %: row ids
-    and the recording's id differ)."""
+    """The same run, once with the recorder held up for 0.25 s every tenth state, as on a loaded
+    machine: the same rows of every entity at the same simulated times; the file a little larger
+    at most (the flush every second of wall time cuts more chunks: within 15 %)."""
     import time
 
     from surgisim.scenario import load
@@ -172,9 +172,14 @@ def test_the_recording_does_not_depend_on_the_machines_speed(tmp_path, make_sim)
         recorder.close()
         chunks = _chunks(path)
         assert all(set(c.timeline_names) <= {"sim_time"} for c in chunks)   # no wall-clock log_time
-        return collections.Counter((c.entity_path, c.is_static, c.num_rows) for c in chunks), path.stat().st_size
+        rows = collections.Counter()
+        for c in chunks:
+            times = c.to_record_batch().column("sim_time").to_pylist() if not c.is_static else [None] * c.num_rows
+            rows.update((c.entity_path, c.is_static, t) for t in times)
+        return rows, path.stat().st_size, len(chunks)
 
-    fast, fast_bytes = record(tmp_path / "fast.rrd", 0.0)
-    slow, slow_bytes = record(tmp_path / "slow.rrd", 0.25)
+    fast, fast_bytes, fast_chunks = record(tmp_path / "fast.rrd", 0.0)
+    slow, slow_bytes, slow_chunks = record(tmp_path / "slow.rrd", 0.25)
     assert slow == fast
-    assert abs(slow_bytes - fast_bytes) <= 0.01 * fast_bytes, (fast_bytes, slow_bytes)
+    assert slow_chunks > fast_chunks       # the slow run lasted longer: more flushes
+    assert fast_bytes <= slow_bytes <= 1.15 * fast_bytes, (fast_bytes, slow_bytes)

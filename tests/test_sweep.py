@@ -150,7 +150,8 @@ def test_runs_that_raise_or_die_are_rows_with_their_error(tmp_path):
     assert rows["'surgisim.control.ibvs:PointIBVS'"]["status"] == "failed"
     assert rows["'surgisim.control.ibvs:PointIBVS'"]["initial_error_px"] != ""
     assert rows["'faulty_laws:Raises'"]["status"] == "error"
-    assert rows["'faulty_laws:Raises'"]["error"].startswith("RuntimeError: boom at t=")
+    assert rows["'faulty_laws:Raises'"]["error"] == ("the controller faulty_laws:Raises raised at t = 0 s: "
+                                                     "RuntimeError: boom at t=0.00")
     assert rows["'faulty_laws:Crashes'"]["error"] == "the run's process died (signal SIGSEGV)"
     assert rows["'faulty_laws:Crashes'"]["final_error_px"] == ""
     summary = (tmp_path / "out" / "summary.md").read_text()

@@ -23,6 +23,7 @@ from collections.abc import Iterable, Mapping
 from pathlib import Path
 
 from surgisim.errors import ScenarioError
+from surgisim.interrupt import Interrupted, StopRequests
 from surgisim.scenario import _suggest
 from surgisim.sweep.conditions import Plan, label, parse_grid, parse_seeds, plan
 from surgisim.sweep.table import Table
@@ -47,7 +48,9 @@ def sweep(scenario: str, *, out: str | Path, seeds: Iterable[int] | str | None =
 def execute(plan: Plan, out: str | Path, *, workers: int | None = None, report: Iterable[str] = (),
             resume: bool = False, ray: str | None = None, progress: bool = False) -> list[dict]:
     """Run a validated plan's runs (with resume, those results.csv lacks) with `workers` at once
-    (default: the machine's cores), write the table and the summary into out; the plan's rows."""
+    (default: the machine's cores), write the table and the summary into out; the plan's rows.
+    SIGINT or SIGTERM stops it (interrupt.Interrupted) once the runs in flight have stopped at
+    their step and their rows, marked interrupted, are written; no summary then."""
     report = list(dict.fromkeys(report))
     for metric in report:
         if metric not in plan.metrics:
@@ -84,16 +87,19 @@ def execute(plan: Plan, out: str | Path, *, workers: int | None = None, report: 
             bar.update(stored)
 
     try:
-        if todo and ray is None:
-            from surgisim.sweep.processes import run_local
+        with StopRequests() as stop:
+            if todo and ray is None:
+                from surgisim.sweep.processes import run_local
 
-            run_local(todo, workers, done)
-        elif todo:
-            from surgisim.sweep.ray_tasks import run_ray
+                run_local(todo, workers, done, stop)
+            elif todo:
+                from surgisim.sweep.ray_tasks import run_ray
 
-            run_ray(todo, ray, workers, done)
+                run_ray(todo, ray, workers, done, stop)
     finally:
         table.close()
+    if stop():
+        raise Interrupted(stop.signal)
     rows = [table.rows[key(j)] for j in plan.jobs if key(j) in table.rows]
     write_summary(plan, rows, Path(out), report)
     return rows

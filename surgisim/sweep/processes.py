@@ -12,12 +12,16 @@ others get their own results (a run's metrics depend on nothing but its scenario
 most `workers` runs are in flight, so that no queued run is lost with a broken pool.
 """
 import multiprocessing
+import os
 import signal
 from collections.abc import Callable
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 
-from surgisim.sweep.runs import error_result, error_text, one_run, pinned_threads
+from surgisim.sweep.runs import error_result, error_text, interrupted_result, one_run, pinned_threads
+
+#: How often (s) the parent looks whether it was asked to stop while runs are in flight.
+POLL_S = 0.2
 
 
 def _child(connection, scenario: str, overrides: tuple) -> None:
@@ -46,25 +50,40 @@ def _alone(context, scenario: str, overrides: tuple) -> dict:
         receive.close()
 
 
-def run_local(jobs: list, workers: int, done: Callable[[object, dict], None]) -> None:
+def _ignore_interrupts() -> None:
+    """A worker between runs ignores SIGINT (a terminal's Ctrl-C reaches the whole process group);
+    a run takes it as a request to stop (runs.one_run), and the parent forwards it."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def run_local(jobs: list, workers: int, done: Callable[[object, dict], None], stop=None) -> None:
     """Run each (job, scenario, overrides) of jobs; done(job, result) as each finishes, in this
-    process (the table and the progress are the caller's)."""
+    process (the table and the progress are the caller's). Once stop() asks to end (a signal to
+    this process: interrupt.StopRequests), no run starts, the runs in flight are told to stop
+    (SIGINT to the workers) and their results, interrupted, are done like the others."""
     context = multiprocessing.get_context("spawn")
     queue = list(reversed(jobs))
+    told = False
     with pinned_threads():
         while queue:
             broken = []
             size = max(1, min(workers, len(queue)))
-            pool = ProcessPoolExecutor(size, mp_context=context)
+            pool = ProcessPoolExecutor(size, mp_context=context, initializer=_ignore_interrupts)
             try:
                 running = {}
                 while queue or running:
+                    if stop is not None and stop():
+                        queue.clear()
+                        if not told:
+                            for child in multiprocessing.active_children():
+                                os.kill(child.pid, signal.SIGINT)
+                            told = True
                     while queue and len(running) < size and not broken:
                         job, scenario, overrides = queue.pop()
                         running[pool.submit(one_run, scenario, overrides)] = (job, scenario, overrides)
                     if not running:
                         break
-                    finished, _ = wait(running, return_when=FIRST_COMPLETED)
+                    finished, _ = wait(running, timeout=POLL_S, return_when=FIRST_COMPLETED)
                     for future in finished:
                         item = running.pop(future)
                         try:
@@ -80,4 +99,4 @@ def run_local(jobs: list, workers: int, done: Callable[[object, dict], None]) ->
                 raise
             pool.shutdown(wait=True)
             for job, scenario, overrides in broken:
-                done(job, _alone(context, scenario, overrides))
+                done(job, interrupted_result() if stop is not None and stop() else _alone(context, scenario, overrides))

@@ -12,7 +12,8 @@ optional extra.
 from collections.abc import Callable
 
 from surgisim.errors import ScenarioError
-from surgisim.sweep.runs import THREAD_ENV, error_result, error_text, one_run
+from surgisim.sweep.processes import POLL_S
+from surgisim.sweep.runs import THREAD_ENV, error_result, error_text, interrupted_result, one_run
 
 INSTALL = "pip install 'surgisim[ray]'"
 
@@ -28,9 +29,10 @@ def import_ray():
     return ray
 
 
-def run_ray(jobs: list, address: str, workers: int, done: Callable[[object, dict], None]) -> None:
+def run_ray(jobs: list, address: str, workers: int, done: Callable[[object, dict], None], stop=None) -> None:
     """Run each (job, scenario, overrides) of jobs as a Ray task; done(job, result) as each
-    finishes, in this process."""
+    finishes, in this process. Once stop() asks to end, the tasks not finished are cancelled (a
+    task's run then ends at its step, or before it started): their rows are interrupted."""
     ray = import_ray()
     started = not ray.is_initialized()
     if started:
@@ -43,14 +45,21 @@ def run_ray(jobs: list, address: str, workers: int, done: Callable[[object, dict
     try:
         task = ray.remote(num_cpus=1)(one_run)
         pending = {task.remote(scenario, overrides): job for job, scenario, overrides in jobs}
+        cancelled = False
         while pending:
-            ready, _ = ray.wait(list(pending), num_returns=1)
+            if stop is not None and stop() and not cancelled:
+                for ref in pending:
+                    ray.cancel(ref)
+                cancelled = True
+            ready, _ = ray.wait(list(pending), num_returns=1, timeout=POLL_S)
             for ref in ready:
                 job = pending.pop(ref)
                 try:
                     result = ray.get(ref)
+                except ray.exceptions.TaskCancelledError:
+                    result = interrupted_result()
                 except ray.exceptions.RayError as exc:
-                    result = error_result(error_text(exc))
+                    result = interrupted_result() if cancelled else error_result(error_text(exc))
                 done(job, result)
     finally:
         if started:

@@ -9,6 +9,9 @@ import contextlib
 import os
 import time
 
+#: The status of a run that a signal ended early: its row is kept, and --resume runs it again.
+INTERRUPTED = "interrupted"
+
 #: Numeric libraries at one thread in each worker: the runs use the cores, one each, and a run's
 #: results never depend on how a library splits its sums. Read by OpenMP, OpenBLAS and MKL when
 #: they load, so set in the environment a worker starts with (they load before any code of ours);
@@ -34,10 +37,14 @@ def pinned_threads():
 
 
 def error_text(exc: BaseException) -> str:
-    """An exception as one line: a ScenarioError's own message, else 'Type: first line'."""
+    """An exception as one line: a ScenarioError's own message, a part's failure with its cause
+    ('the controller m:Law raised at t = 1.2 s: ZeroDivisionError: ...'), else 'Type: first line'."""
     from surgisim.errors import ScenarioError
+    from surgisim.interrupt import PartFailure
 
     lines = str(exc).strip().splitlines()
+    if isinstance(exc, PartFailure):
+        return f"{exc}: {error_text(exc.__cause__)}"
     if isinstance(exc, ScenarioError) and lines:
         return lines[0]
     return f"{type(exc).__name__}: {lines[0]}" if lines else type(exc).__name__
@@ -48,12 +55,20 @@ def error_result(message: str) -> dict:
     return {"status": "error", "failed": "", "error": message, "metrics": {}, "wall_s": None}
 
 
+def interrupted_result() -> dict:
+    """The result of a run stopped before it gave one (cancelled in flight): to be run again."""
+    return {"status": INTERRUPTED, "failed": "", "error": "interrupted before it reported", "metrics": {},
+            "wall_s": None}
+
+
 def one_run(scenario: str, overrides: tuple[str, ...]) -> dict:
-    """The run's result: status ('passed', 'failed': a criterion of [expect] does not hold, or
-    'error'), the failed criteria ('; '-separated), the error, the wall time (s, loading to
-    closing) and the metrics (none on an error)."""
+    """The run's result: status ('passed', 'failed': a criterion of [expect] does not hold,
+    'error', or 'interrupted': SIGINT or SIGTERM ended it early, its metrics those so far), the
+    failed criteria ('; '-separated), the error, the wall time (s, loading to closing) and the
+    metrics (none on an error)."""
     import cv2
 
+    from surgisim.interrupt import StopRequests
     from surgisim.scenario import load
     from surgisim.tasks import make_simulation
 
@@ -64,11 +79,16 @@ def one_run(scenario: str, overrides: tuple[str, ...]) -> dict:
         sc = load(scenario, overrides)
         sim = make_simulation(sc)
         try:
-            metrics = sim.run()
+            with StopRequests() as stop:
+                metrics = sim.run(stop=stop)
         finally:
             sim.close()
-        failed = [str(c) for c in sc.expect if not c.holds(metrics)]
-        result.update(status="failed" if failed else "passed", failed="; ".join(failed), metrics=metrics)
+        if getattr(sim, "stopped_early", False):
+            result.update(status=INTERRUPTED, error=f"interrupted by {stop.name} at t = {sim.t:.4g} s",
+                          metrics=metrics)
+        else:
+            failed = [str(c) for c in sc.expect if not c.holds(metrics)]
+            result.update(status="failed" if failed else "passed", failed="; ".join(failed), metrics=metrics)
     except (Exception, SystemExit) as exc:    # a run that raises is a row with its error
         result["error"] = error_text(exc)
     result["wall_s"] = time.perf_counter() - start

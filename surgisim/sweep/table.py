@@ -7,7 +7,7 @@
   sweep.json       what the sweep is (scenario, overrides, grid, seeds): --resume refuses a folder
                    that another sweep made
 
-Columns: the grid's keys (each value as its TOML text), seed, status (passed, failed, error),
+Columns: the grid's keys (each value as its TOML text), seed, status (passed, failed, error, interrupted),
 failed (the [expect] criteria that do not hold, '; '-separated), error (one line), wall_s (the
 run's wall time, loading to closing) and every metric. In the CSV a metric is empty when it is
 None, a string as itself, else JSON (numbers as Python writes them, so they read back exactly).
@@ -20,6 +20,7 @@ import tomllib
 from pathlib import Path
 
 from surgisim.errors import ScenarioError
+from surgisim.sweep.runs import INTERRUPTED
 
 #: The columns of every row after the grid's keys; the metrics follow.
 RUN_COLUMNS = ("seed", "status", "failed", "error", "wall_s")
@@ -98,12 +99,13 @@ class Table:
                                 f"{', '.join(spec['grid']) or 'none'}: give the same keys, or another --out")
 
     def _read(self) -> None:
-        """The rows of results.csv; a line cut short (the sweep killed as it wrote) is dropped."""
+        """The rows of results.csv; a line cut short (the sweep killed as it wrote) is dropped, and
+        so is an interrupted run's row (it is run again)."""
         header, rows = _rows(self.csv, self.keys)
         if header != self.columns:
             raise ScenarioError(f"--resume: {self.csv}: its columns are not this sweep's (another scenario's "
                                 f"metrics?): give another --out")
-        self.rows = {self.key(row): row for row in rows}
+        self.rows = {self.key(row): row for row in rows if row["status"] != INTERRUPTED}
 
     def _line(self, row: dict) -> str:
         return _csv_line([_cell(row.get(c), c in self._text) for c in self.columns])

@@ -113,7 +113,7 @@ class Alignment(Loop):
             else:
                 features[name] = None if blob is None else blob.uv
         self.measurement = Measurement(frame.t, frame.encoders, features)
-        self.controller.measure(self.measurement)
+        self.inform_controller()
         self.measured.append(features)
         self.truth.append(frame.truth["features_px"])
         self.stage_at.append(self.controller.sequence.index)

@@ -205,7 +205,7 @@ class Endoscope(Loop):
             self._start_tracking(frame)
         match = self.tracker(frame.image)
         self.measurement = Measurement(frame.t, frame.encoders, {"patch": match.uv}, match)
-        self.controller.measure(self.measurement)
+        self.inform_controller()
         t = frame.t
         self.true_px.append(self.target_px(frame.truth["wMc"], t))
         self.measured_px.append(match.uv if match.uv is not None else np.full(2, np.nan))

@@ -149,7 +149,8 @@ class _FreePointsTask:
         self.recorder = recorder
         self.runs: dict[str, PointsServoResult] = {}
 
-    def run(self, duration: float | None = None, progress=None) -> dict:
+    def run(self, duration: float | None = None, progress=None, stop=None) -> dict:
+        """The metrics (in closed form, at once: there is no step to stop at)."""
         start = time.perf_counter()
         out = self.compute(progress)
         out["wall_time_s"] = time.perf_counter() - start

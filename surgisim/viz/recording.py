@@ -6,11 +6,12 @@ are JPEG-compressed and logged at record_image_hz. Entities: world/... in metres
 world/<camera>/image/... in pixels, plots/... Overlays from ground truth say so in their label.
 Task recorders (viz/centering.py, viz/krupa.py, ...) add their own entities.
 
-The file's content depends on the simulation only, not on how fast the machine ran it: rows are
-batched into chunks by count and size (BATCHER), never by wall time, and no wall-clock log_time
-timeline is written. Nothing is logged static on an entity that also changes over time (static
+The rows a file holds depend on the simulation only, not on how fast the machine ran it (no
+wall-clock log_time timeline is written); their chunks are cut by count and size (BATCHER) and by
+a flush every FLUSH_S of wall time, so that a run killed outright keeps all but its last second. Nothing is logged static on an entity that also changes over time (static
 data would hide it in the viewer): the organ's pose and the events are logged at sim_time 0.
 """
+import threading
 from datetime import timedelta
 from pathlib import Path
 
@@ -28,10 +29,15 @@ JPEG_QUALITY = 80
 ORGAN_HZ = 25.0           # the organ's pose in 3D, in simulated time (its motion is breathing, a heartbeat)
 FULCRUM_FLOOR_M = 1e-9    # fulcrum errors below this are float rounding (the holder's axes meet at the trocar)
 
-#: Chunks cut by rows and bytes only: Rerun's default also cuts every 200 ms of wall time, so a
-#: loaded machine wrote more, smaller chunks (a bigger file) of the same run. The thresholds are
-#: the viewer's own compaction limits (4096 rows, 384 KiB), so it has nothing to merge on load.
+#: Chunks cut by rows and bytes, and by the flush every FLUSH_S (Rerun's default cuts every 200 ms
+#: of wall time: a loaded machine wrote many more, smaller chunks of the same run). The thresholds
+#: are the viewer's own compaction limits (4096 rows, 384 KiB), so it has little to merge on load.
 BATCHER = dict(flush_tick=timedelta(days=365), flush_num_rows=4096, flush_num_bytes=384 * 1024)
+
+#: What is logged reaches the file at least this often (s, wall time), so that a run killed
+#: outright (SIGKILL: the out-of-memory killer, a cluster's pre-emption) loses at most the last
+#: FLUSH_S of it: a flush ends the chunks being batched, whatever their rows and bytes.
+FLUSH_S = 1.0
 
 #: Series colours (Tableau 10): a plot's series each get their own, in this order.
 PALETTE = ([31, 119, 180], [255, 127, 14], [44, 160, 44], [214, 39, 40], [148, 103, 189], [140, 86, 75],
@@ -98,6 +104,8 @@ class Recording:
         self._next_organ_t, self._organ_logged = 0.0, None
         self.rec = rr.RecordingStream("surgisim", batcher_config=rr.ChunkBatcherConfig(**BATCHER))
         self.rec.set_log_time_enabled(False)   # wall-clock stamps: only sim_time is meaningful
+        self._closing = threading.Event()
+        self._flusher = threading.Thread(target=self._flush_every, args=(FLUSH_S,), daemon=True)
 
     def blueprint(self) -> rrb.Blueprint:
         raise NotImplementedError
@@ -107,6 +115,7 @@ class Recording:
         sim_time 0 (what start() logs over time is at 0)."""
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self.rec.save(str(self.path), default_blueprint=self.blueprint())
+        self._flusher.start()
         self.rec.set_time(TIMELINE, duration=0.0)
         self.event(f"scenario {scenario.name}: {scenario.description}")
 
@@ -152,9 +161,17 @@ class Recording:
         ok, jpeg = cv2.imencode(".jpg", cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_JPEG_QUALITY, JPEG_QUALITY])
         self.rec.log(entity, rr.EncodedImage(contents=jpeg.tobytes(), media_type=rr.MediaType.JPEG))
 
+    def _flush_every(self, period_s: float) -> None:
+        """Until closing, write what is logged to the file every period_s of wall time."""
+        while not self._closing.wait(period_s):
+            self.rec.flush()
+
     def close(self) -> None:
         """Write what is buffered and close the file (again: nothing)."""
         if self.rec is not None:
+            self._closing.set()
+            if self._flusher.is_alive():
+                self._flusher.join()
             self.rec.flush()
             self.rec.disconnect()
             self.rec = None
