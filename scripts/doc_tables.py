@@ -126,6 +126,27 @@ MEANINGS = {
         "record_image_hz": ("Hz", "rate of the images in a recording"),
         "observers": ("", "observers of the user's own, \"package.module:Class\" each (surgisim/parts.py); their METRICS join the task's"),
     },
+    "Faults": {
+        "drop_rate": ("per frame", "probability a frame is lost (never delivered)"),
+        "drop_at": ("[s, s]", "intervals [start, duration] whose frames are lost"),
+        "freeze_rate": ("per frame", "probability a frame is delivered with the previous frame's image"),
+        "freeze_at": ("[s, s]", "intervals whose frames are frozen"),
+        "glare_rate": ("per frame", "probability of a saturated disc on a frame"),
+        "glare_at": ("[s, s]", "intervals whose frames have glare"),
+        "glare_radius_px": ("px", "the glare disc's radius"),
+        "noise_rate": ("per frame", "probability of a noise burst on a frame"),
+        "noise_at": ("[s, s]", "intervals whose frames have a noise burst"),
+        "noise_burst_std": ("grey levels", "the burst's Gaussian noise"),
+        "encoder_spike_rate": ("per reading", "probability an encoder reading is off on one joint"),
+        "encoder_spike_at": ("[s, s]", "intervals whose readings are off"),
+        "encoder_spike": ("rad or m", "how far off"),
+        "stall_at": ("[s, s]", "intervals the drives are stalled or slowed (not the endoscope's)"),
+        "stall_speed": ("", "the drives' speed then, a fraction (0: stalled)"),
+        "lights_off_at": ("[s, s]", "intervals the task's laser and LEDs are off"),
+        "overrun_rate": ("per control step", "probability a control step overruns"),
+        "overrun_at": ("[s, s]", "intervals whose control steps overrun"),
+        "overrun_s": ("s", "how late an overrunning step's command arrives"),
+    },
     "Lights": {
         "period_scale": ("camera periods", "length of a blink period (1: in step with the frames)"),
         "phase_s": ("s", "the schedule's offset from the first exposure"),
@@ -357,7 +378,7 @@ def allowed(meta: dict) -> str:
         each = bounds(meta, ", ")
         return what + (f", each {each}" if each else "") + (", or []" if meta["allow_empty"] else "")
     if kind == "rows":
-        return f"rows of {meta['width']} numbers"
+        return f"rows of {meta['width']} numbers" + (f", each {bounds(meta, ', ')}" if bounds(meta) else "")
     if kind == "names":
         return "a list of strings"
     return {"path": "a file" + (', or ""' if meta.get("allow_empty") else ""), "image": "an image file"}[kind]

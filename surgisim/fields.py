@@ -45,9 +45,9 @@ def vector(default, n=None, lo=-math.inf, hi=math.inf):
     return _spec(default, "vector", n=n, lo=lo, hi=hi, allow_empty=not default)
 
 
-def rows(default, width):
-    """A list of rows, each a list of `width` numbers."""
-    return _spec(default, "rows", width=width)
+def rows(default, width, lo=-math.inf):
+    """A list of rows, each a list of `width` numbers (each >= lo)."""
+    return _spec(default, "rows", width=width, lo=lo)
 
 
 def names(default):
@@ -152,5 +152,7 @@ def check_value(where: str, key: str, value, meta: dict, base: Path | None = Non
         if not isinstance(value, list) or not all(
                 isinstance(r, list) and len(r) == w and all(_number(x) and math.isfinite(x) for x in r) for r in value):
             fail(f"a list of [{', '.join(['number'] * w)}] rows")
+        if not all(x >= meta.get("lo", -math.inf) for r in value for x in r):
+            fail(f"a list of [{', '.join(['number'] * w)}] rows, each number {bounds(meta)}")
         return tuple(tuple(float(x) for x in r) for r in value)
     raise AssertionError(kind)

@@ -6,7 +6,11 @@ found from a scenario key by import path.
   controller.measure(measurement)             optional: every measurement as it arrives (laws that
                                               learn from each frame: Broyden, repetitive, predictors);
   observer.start(sim), .frame(sim, frame, measurement), .state(sim), .close()   all optional;
+  observer.fault(sim, kind, text)             optional: each injected fault as it strikes (faults.py);
   observer.metrics(sim) -> dict               optional: metrics of its own, added to the run's.
+
+A part that raises ends the run where it raised (interrupt.PartFailure names it; the command line
+shows its traceback and keeps the metrics so far and the recording).
 
 A part named in a scenario (`[controller] law = "package.module:Class"`, `[vision] perception =
 ...`) is built as Class(params, context): params the part's own keys (its class attribute Params,

@@ -15,8 +15,13 @@ still) and the observers (recorders and metrics). The loop owns time. Every phys
   4. frames whose latency has elapsed reach the perception, whose result is the controller's
      measurement;
   5. on control steps the controller's command is queued for the compute delay (seed 004,
-     "typical dynamic visual loop"); a command that is due at once reaches the plant now;
+     "typical dynamic visual loop"); a command that is due at once reaches the plant now. A loop
+     whose newest measurement is stale (older than the latency and 2.5 frame periods: two frames
+     lost in a row) holds the plant still instead, as a real loop's watchdog does (blind_holds);
   6. the plant advances over the step (plants/: drives, limits, integration).
+Faults of a [faults] table strike where they happen (faults.py): at delivery (dropped, frozen,
+glare, noise), at encoder readings, on the drives, on the task's lights (self.lights_on) and on
+the command's delay.
 Ground truth goes to the history and the metrics, never to the controller. A task (surgisim/tasks/)
 subclasses Loop with its world's content, its plant, perception, controller and metrics.
 """
@@ -31,6 +36,7 @@ import numpy as np
 from surgisim.camera.acquisition import Acquisition, Frame
 from surgisim.camera.model import Intrinsics, column_major, gl_projection, gl_view
 from surgisim.errors import ScenarioError, loading
+from surgisim.faults import FaultInjector
 from surgisim.fields import resolve
 from surgisim.interrupt import PartFailure, building
 from surgisim.linalg import homogeneous, rpy_matrix
@@ -132,6 +138,13 @@ class Loop:
         self._commands: deque = deque()
         self.history = History()
         self.rejected_commands = 0
+        faults = sc.sections.get("faults")
+        self.faults = FaultInjector(faults, sc.run.seed, self._fault) if faults is not None else None
+        self.lights_on = True              # the task's emitters light this exposure (not in a lights-off fault)
+        # A measurement older than this (s) is stale: the loop holds the plant still instead of
+        # controlling on it (one dropped frame is within: two in a row are not).
+        self.stale_after_s = c.latency_s + 2.5 / c.rate_hz
+        self.blind_holds = 0
         self.stopped_early = False         # run() ended by its stop() before the duration
 
     @property
@@ -164,6 +177,14 @@ class Loop:
             raise
         except Exception as exc:
             raise PartFailure(role, part, self.t) from exc
+
+    def _fault(self, kind: str, text: str) -> None:
+        self._notify("fault", kind, text)
+
+    def encoders(self) -> np.ndarray:
+        """The plant's encoders as read now (an injected spike included)."""
+        q = self.plant.encoders()
+        return q if self.faults is None else self.faults.encoders(q, self.t)
 
     def _notify(self, hook: str, *args) -> None:
         for observer in self.observers:
@@ -248,7 +269,7 @@ class Loop:
 
     def command(self) -> np.ndarray | None:
         """The plant's command from the latest measurement and the encoders; None: hold still."""
-        return self.controller.command(self.t, self.measurement, self.plant.encoders())
+        return self.controller.command(self.t, self.measurement, self.encoders())
 
     def task_metrics(self) -> dict:
         raise NotImplementedError
@@ -268,9 +289,10 @@ class Loop:
         wMc = self.camera_pose()
         for flasher in self.flashers:
             flasher.expose(self.t, self.t + self.exposure_s)
+        self.lights_on = self.faults is None or self.faults.lights_on(self.t)
         truth = self.prepare_exposure(wMc)
         truth["wMc"] = wMc
-        self.acquisition.expose(self.n, self.t, self.render(wMc), self.plant.encoders(), truth)
+        self.acquisition.expose(self.n, self.t, self.render(wMc), self.encoders(), truth)
 
     def _deliver(self, frame: Frame) -> None:
         self.history.frame_t.append(frame.t)
@@ -280,13 +302,19 @@ class Loop:
         self._notify("frame", frame, self.measurement)
 
     def _control(self) -> None:
-        with self.guarded("controller", self.controller):
-            command = self.command()
+        m = self.measurement
+        if m is not None and self.t - m.t > self.stale_after_s + 1e-9:   # blind: hold still
+            command = None
+            self.blind_holds += 1
+        else:
+            with self.guarded("controller", self.controller):
+                command = self.command()
         if command is not None and not np.all(np.isfinite(command)):  # never let a NaN reach the plant
             command = None
             self.rejected_commands += 1
         self.last_command = command
-        self._commands.append((self.n + self.compute_delay, command))
+        late = 0 if self.faults is None else steps(self.faults.overrun_s(self.t), self.dt)
+        self._commands.append((self.n + self.compute_delay + late, command))
 
     def _actuate(self) -> None:
         while self._commands and self._commands[0][0] <= self.n:
@@ -302,11 +330,15 @@ class Loop:
         if self.n % self.camera_every == 0:
             self._expose()
         for frame in self.acquisition.delivered(self.n):
-            self._deliver(frame)
+            frame = frame if self.faults is None else self.faults.frame(frame)
+            if frame is not None:        # None: dropped
+                self._deliver(frame)
         control_step = self.n % self.control_every == 0
         if control_step:
             self._control()
             self._actuate()
+        if self.faults is not None and hasattr(self.plant, "drive_speed"):
+            self.plant.drive_speed = self.faults.drive_speed(self.t, self.dt)
         self.plant.advance(self.dt)
         self.n += 1
         if control_step:  # the state reached at the end of this step, stamped with its time
@@ -333,7 +365,8 @@ class Loop:
         common = {"fulcrum_error_max_m": getattr(self.plant, "fulcrum_max", None),
                   "rejected_commands": self.rejected_commands, "frames": len(self.history.frame_t),
                   "sim_time_s": sim_time, "wall_time_s": wall_time_s,
-                  "realtime_factor": sim_time / wall_time_s if wall_time_s > 0 else None}
+                  "realtime_factor": sim_time / wall_time_s if wall_time_s > 0 else None,
+                  "blind_holds": self.blind_holds, **(self.faults.metrics() if self.faults is not None else {})}
         names = self.scenario.metrics
         out = {k: v for k, v in common.items() if k in names}   # those the task reports
         out.update(self.task_metrics())

@@ -21,6 +21,7 @@ from surgisim import data
 from surgisim.errors import ScenarioError
 from surgisim.fields import check_value, plain_rules, resolve
 from surgisim.parts import PART_KEYS, find_class, part_class
+from surgisim.sections import FAULT_METRICS
 from surgisim.specification import build_sequence
 
 __all__ = ["Scenario", "ScenarioError", "load", "from_tables", "find", "is_path", "resolve", "scenario_dir", "parse_override"]
@@ -268,6 +269,8 @@ def from_tables(tables: dict, name: str = "scenario", source: str = "<python>", 
     metrics = task.metrics + tuple(
         n for spec in getattr(built.get("run"), "observers", ())
         for n in getattr(find_class(spec, "run.observers", where), "METRICS", ()) if n not in task.metrics)
+    if "faults" in raw:      # a run with a [faults] table (or a --set faults.* key) reports them
+        metrics += FAULT_METRICS
     scenario = Scenario(name=name, source=where, description=description, task=task_name, sections=built,
                         expect=_criteria(where, raw.get("expect", {}), metrics), metrics=metrics)
     for check in task.checks:

@@ -135,6 +135,44 @@ class Run:
 
 
 @dataclass(frozen=True)
+class Faults:
+    """Faults injected into the loop (surgisim/faults.py), drawn from run.seed. Each kind happens at
+    a rate (a probability per frame, per encoder reading or per control step) and in scheduled
+    intervals (*_at: [[start_s, duration_s], ...], simulated time). A frame is dropped (never
+    delivered), frozen (delivered with the previous frame's image: a stale buffer), hit by glare (a
+    saturated disc of glare_radius_px) or by a noise burst (Gaussian, noise_burst_std grey levels);
+    an encoder reading is off by encoder_spike (rad or m) on one joint; the drives run at
+    stall_speed of their speed (0: stalled); the task's lights (laser, LEDs) are off; a control
+    step overruns by overrun_s (its command arrives that much later)."""
+
+    drop_rate: float = num(0.0, lo=0.0, hi=1.0)
+    drop_at: tuple = rows([], width=2, lo=0.0)
+    freeze_rate: float = num(0.0, lo=0.0, hi=1.0)
+    freeze_at: tuple = rows([], width=2, lo=0.0)
+    glare_rate: float = num(0.0, lo=0.0, hi=1.0)
+    glare_at: tuple = rows([], width=2, lo=0.0)
+    glare_radius_px: float = num(25.0, lo=1.0)
+    noise_rate: float = num(0.0, lo=0.0, hi=1.0)
+    noise_at: tuple = rows([], width=2, lo=0.0)
+    noise_burst_std: float = num(40.0, lo=0.0)
+    encoder_spike_rate: float = num(0.0, lo=0.0, hi=1.0)
+    encoder_spike_at: tuple = rows([], width=2, lo=0.0)
+    encoder_spike: float = num(0.05)
+    stall_at: tuple = rows([], width=2, lo=0.0)
+    stall_speed: float = num(0.0, lo=0.0, hi=1.0)
+    lights_off_at: tuple = rows([], width=2, lo=0.0)
+    overrun_rate: float = num(0.0, lo=0.0, hi=1.0)
+    overrun_at: tuple = rows([], width=2, lo=0.0)
+    overrun_s: float = num(0.05, lo=0.0)
+
+
+#: What a run with a [faults] table reports of them: how many of each happened, and how many
+#: control steps the loop held the plant still for want of a fresh measurement (runner.Loop).
+FAULT_METRICS = ("dropped_frames", "frozen_frames", "glare_frames", "noise_frames", "encoder_spikes",
+                 "stalled_s", "lights_off_frames", "overrun_steps", "blind_holds")
+
+
+@dataclass(frozen=True)
 class ColourVision:
     """Colour detection of marks (vision/colour.py): hue tolerance and the limits every mark shares."""
 

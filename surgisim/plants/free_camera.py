@@ -10,6 +10,7 @@ class FreeCamera:
         self.wMc = wMc
         self.twist = np.zeros(6)
         self.odometry = np.zeros(2)
+        self.drive_speed = 1.0      # the fraction of the commanded twist it moves at (a stall: faults.py)
 
     def encoders(self) -> np.ndarray:
         return self.odometry.copy()
@@ -21,5 +22,6 @@ class FreeCamera:
         self.twist = np.zeros(6) if twist is None else twist
 
     def advance(self, dt: float) -> None:
-        self.wMc = self.wMc @ pin.exp6(pin.Motion(self.twist * dt)).homogeneous
-        self.odometry = self.odometry + self.twist[:2] * dt
+        twist = self.twist * self.drive_speed
+        self.wMc = self.wMc @ pin.exp6(pin.Motion(twist * dt)).homogeneous
+        self.odometry = self.odometry + twist[:2] * dt

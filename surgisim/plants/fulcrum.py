@@ -43,6 +43,7 @@ class FulcrumPlant:
         self.q = q0
         self.qdot_cmd = np.zeros(4)
         self.qdot = np.zeros(4)
+        self.drive_speed = 1.0      # the drives' output as a fraction of their response (a stall: faults.py)
         self.scene.set_joints(self.robot, self.q)
         self.fulcrum_now = self.fulcrum_max = self.fulcrum_error()
 
@@ -57,7 +58,7 @@ class FulcrumPlant:
         self.qdot_cmd = np.zeros(4) if qdot is None else saturate(qdot, self.velocity_limit)
 
     def advance(self, dt: float) -> None:
-        qdot = respond(self.qdot, self.qdot_cmd, dt, self.time_constant, self.accel_limit)
+        qdot = self.drive_speed * respond(self.qdot, self.qdot_cmd, dt, self.time_constant, self.accel_limit)
         self.q, self.qdot = integrate(self.q, qdot, dt, self.holder.lower, self.holder.upper)
         self.scene.set_joints(self.robot, self.q)
         self.fulcrum_now = self.fulcrum_error()

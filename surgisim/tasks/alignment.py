@@ -25,7 +25,7 @@ from surgisim.errors import ScenarioError
 from surgisim.parts import Measurement
 from surgisim.fields import integer, num, vector
 from surgisim.runner import Loop
-from surgisim.sections import ColourVision, FixedCamera, Instrument, Phantom, Run, Task
+from surgisim.sections import ColourVision, Faults, FixedCamera, Instrument, Phantom, Run, Task
 from surgisim.specification import TaskPrimitive, evaluate
 from surgisim.tasks.krupa import SHAFT_RADIUS, look_at
 from surgisim.tasks.uncalibrated import UncalibratedController, check_uncalibrated
@@ -163,6 +163,7 @@ class Alignment(Loop):
 
 
 TASK = Task("alignment", {"instrument": Instrument, "camera": FixedCamera, "phantom": Phantom, "marks": Marks,
-                        "vision": MarkVision, "controller": UncalibratedController, "run": Run}, METRICS, Alignment,
+                        "vision": MarkVision, "controller": UncalibratedController, "run": Run,
+                        "faults": Faults}, METRICS, Alignment,
             "surgisim.viz.alignment:AlignmentRecorder", checks=(check_loop, check_fixed_camera, check_uncalibrated),
             sequence=FEATURES, sequence_inputs=2)

@@ -47,7 +47,7 @@ from surgisim.linalg import homogeneous, rpy_matrix
 from surgisim.parts import Measurement
 from surgisim.plants.free_camera import FreeCamera
 from surgisim.runner import Loop
-from surgisim.sections import BarePhantom, Camera, Task
+from surgisim.sections import BarePhantom, Camera, Faults, Task
 from surgisim.tasks.krupa import look_at
 from surgisim.world.scene import Scene, pb
 
@@ -358,5 +358,6 @@ class Berry(Loop):
 
 
 TASK = Task("berry", {"phantom": BarePhantom, "object": UnknownObject, "camera": Camera, "start": CameraStart,
-                    "navigation": Navigation, "controller": BerryController, "vision": HsvRange, "run": FrameRun},
+                    "navigation": Navigation, "controller": BerryController, "vision": HsvRange, "run": FrameRun,
+                    "faults": Faults},
             METRICS, Berry, "surgisim.viz.berry:BerryRecorder", checks=(check_berry,))

@@ -34,7 +34,7 @@ from surgisim.parts import Measurement
 from surgisim.prediction.harmonic import HarmonicPredictor
 from surgisim.prediction.make import make_predictor
 from surgisim.runner import Loop
-from surgisim.sections import Camera, OrganMotion, Phantom, Robot, Run, TargetMark, TargetVision, Task, Timing
+from surgisim.sections import Camera, Faults, OrganMotion, Phantom, Robot, Run, TargetMark, TargetVision, Task, Timing
 from surgisim.vision.colour import colour_marker, find_marker
 from surgisim.world.motion import rhythms
 
@@ -191,5 +191,6 @@ class Breathing(Loop):
 
 
 TASK = Task("breathing", {"robot": Robot, "camera": Camera, "phantom": Phantom, "motion": OrganMotion,
-                        "target": TargetMark, "vision": TargetVision, "controller": CompensationController, "run": Run},
+                        "target": TargetMark, "vision": TargetVision, "controller": CompensationController, "run": Run,
+                        "faults": Faults},
             METRICS, Breathing, "surgisim.viz.breathing:BreathingRecorder", checks=(check_loop, check_breathing), settle_s=settle_s)

@@ -16,7 +16,7 @@ from surgisim.checks import check_loop
 from surgisim.fields import choice, num, vector
 from surgisim.parts import ControlContext, build_part
 from surgisim.runner import Loop
-from surgisim.sections import Camera, Phantom, Robot, Run, Task, Timing
+from surgisim.sections import Camera, Faults, Phantom, Robot, Run, Task, Timing
 from surgisim.world.lights import LaserPointer
 
 
@@ -77,7 +77,7 @@ class Centering(Loop):
         return self.project_truth(wMc, self.laser.spot.point if self.laser.spot is not None else None)
 
     def prepare_exposure(self, wMc: np.ndarray) -> dict:
-        self.laser.update()
+        self.laser.update(1.0 if self.lights_on else 0.0)     # off in a lights-off fault (faults.py)
         return {"spot_px": self.true_spot_px(wMc)}
 
     def process(self, frame: Frame) -> None:
@@ -108,5 +108,5 @@ class Centering(Loop):
 
 
 TASK = Task("centering", {"robot": Robot, "camera": Camera, "phantom": Phantom, "laser": Laser, "vision": Vision,
-                        "controller": Controller, "run": Run}, METRICS, Centering,
+                        "controller": Controller, "run": Run, "faults": Faults}, METRICS, Centering,
             "surgisim.viz.centering:CenteringRecorder", checks=(check_loop,))

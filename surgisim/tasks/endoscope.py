@@ -42,7 +42,7 @@ from surgisim.linalg import homogeneous, rpy_matrix
 from surgisim.parts import Measurement
 from surgisim.plants.endoscope import CableEndoscope
 from surgisim.runner import Loop
-from surgisim.sections import BarePhantom, Camera, OrganMotion, Run, Task, Timing
+from surgisim.sections import BarePhantom, Camera, Faults, OrganMotion, Run, Task, Timing
 from surgisim.vision.tracking import PatchParams, PatchTracker
 
 
@@ -114,6 +114,9 @@ def check_endoscope(where: str, s) -> None:
                         ("controller.compute_delay_s", ctl.compute_delay_s)):
         whole_steps(where, key, period, dt)
     check_lens(where, c)
+    if s.faults.stall_at:
+        raise ScenarioError(f"{where}: faults.stall_at: expected none: the endoscope's motors are ideal position "
+                            f"servos (plants/endoscope.py), there is no drive to stall")
     if abs(ctl.rate_hz - c.rate_hz) > 1e-9:
         raise ScenarioError(f"{where}: controller.rate_hz: expected camera.rate_hz ({c.rate_hz:g}: one command per "
                             f"frame), got {ctl.rate_hz:g}")
@@ -289,5 +292,5 @@ class Endoscope(Loop):
 
 TASK = Task("endoscope", {"endoscope": FlexibleScope, "transmission": CableSection, "camera": Camera,
                         "phantom": BarePhantom, "motion": OrganMotion, "vision": PatchVision,
-                        "controller": EndoscopeController, "run": Run}, METRICS, Endoscope,
+                        "controller": EndoscopeController, "run": Run, "faults": Faults}, METRICS, Endoscope,
             "surgisim.viz.endoscope:EndoscopeRecorder", checks=(check_endoscope,), settle_s=settle_s)

@@ -38,7 +38,7 @@ from surgisim.errors import ScenarioError
 from surgisim.fields import choice, num, vector
 from surgisim.prediction.harmonic import HarmonicPredictor, OscillatorBank
 from surgisim.prediction.make import make_predictor
-from surgisim.sections import FixedCamera, Instrument, OrganMotion, Phantom, Run, TargetMark, TargetVision, Task
+from surgisim.sections import Faults, FixedCamera, Instrument, OrganMotion, Phantom, Run, TargetMark, TargetVision, Task
 from surgisim.tasks import krupa
 from surgisim.tasks.krupa import BlinkVision, Krupa, KrupaStages, Lights, check_krupa
 from surgisim.vision.colour import colour_marker, find_marker
@@ -273,6 +273,7 @@ class HeartTracking(Krupa):
 
 TASK = Task("heart", {"instrument": Instrument, "camera": FixedCamera, "phantom": Phantom, "motion": OrganMotion,
                     "lights": Lights, "vision": BlinkVision, "target": TargetMark, "target_vision": TargetVision,
-                    "controller": HeartController, "tracking": Tracking, "run": Run}, METRICS, HeartTracking,
+                    "controller": HeartController, "tracking": Tracking, "run": Run,
+                    "faults": Faults}, METRICS, HeartTracking,
             "surgisim.viz.heart:HeartRecorder", checks=(check_loop, check_fixed_camera, check_krupa, check_heart),
             settle_s=settle_s)

@@ -21,7 +21,7 @@ from surgisim.parts import Measurement as PartsMeasurement
 from surgisim.fields import integer, num, vector
 from surgisim.linalg import cross3, homogeneous
 from surgisim.runner import Loop
-from surgisim.sections import FixedCamera, Instrument, Phantom, Run, Task, Timing
+from surgisim.sections import Faults, FixedCamera, Instrument, Phantom, Run, Task, Timing
 from surgisim.vision.blink import BlinkDetector, BlinkParams
 from surgisim.vision.cross_ratio import depth_from_cross_ratio, spot_centre
 from surgisim.world.lights import LaserPointer, Marker, billboard, on_fraction
@@ -218,8 +218,9 @@ class Krupa(Loop):
         # Each light fires for one exposure time per blink: lasers at the start of even blink
         # periods, LEDs half a cycle later; in step with the frames each lights its own exposure.
         phase, cycle = self.scenario.lights.phase_s, self.blink_period
-        laser_level = on_fraction(t0, t0 + self.exposure_s, cycle, phase, self.exposure_s)
-        led_level = on_fraction(t0, t0 + self.exposure_s, cycle, phase + cycle / 2, self.exposure_s)
+        lit = 1.0 if self.lights_on else 0.0     # a lights-off fault (faults.py) darkens both
+        laser_level = lit * on_fraction(t0, t0 + self.exposure_s, cycle, phase, self.exposure_s)
+        led_level = lit * on_fraction(t0, t0 + self.exposure_s, cycle, phase + cycle / 2, self.exposure_s)
         spots = self._cast_fibres(laser_level)
         eye = wMc[:3, 3]
         wMtip = self.plant.link_pose("tip")
@@ -354,5 +355,5 @@ class Krupa(Loop):
 
 
 TASK = Task("krupa", {"instrument": Instrument, "camera": FixedCamera, "phantom": Phantom, "lights": Lights,
-                    "vision": BlinkVision, "controller": KrupaStages, "run": Run}, METRICS, Krupa,
+                    "vision": BlinkVision, "controller": KrupaStages, "run": Run, "faults": Faults}, METRICS, Krupa,
             "surgisim.viz.krupa:KrupaRecorder", checks=(check_loop, check_fixed_camera, check_krupa))

@@ -20,7 +20,7 @@ from surgisim.checks import check_loop
 from surgisim.control.uncalibrated_servo import UncalibratedServo, params_from_section, starting_jacobian
 from surgisim.errors import ScenarioError
 from surgisim.fields import integer, num, vector
-from surgisim.sections import Camera, Phantom, Robot, Run, Task, Timing
+from surgisim.sections import Camera, Faults, Phantom, Robot, Run, Task, Timing
 from surgisim.specification import Alignment, TaskPrimitive
 from surgisim.tasks.centering import Centering, Laser, Vision
 
@@ -108,5 +108,5 @@ class UncalibratedReach(Centering):
 
 
 TASK = Task("uncalibrated", {"robot": Robot, "camera": Camera, "phantom": Phantom, "laser": Laser, "vision": Vision,
-                           "controller": ReachController, "run": Run}, METRICS, UncalibratedReach,
+                           "controller": ReachController, "run": Run, "faults": Faults}, METRICS, UncalibratedReach,
             "surgisim.viz.centering:CenteringRecorder", checks=(check_loop, check_uncalibrated))

@@ -124,6 +124,11 @@ class Recording:
         replace the first)."""
         self.rec.log("events", rr.TextLog(text, level=level))
 
+    def fault(self, sim, kind: str, text: str) -> None:
+        """An injected fault (faults.py), as a warning in the events log at the time it struck."""
+        self.rec.set_time(TIMELINE, duration=sim.t)
+        self.event(f"fault ({kind}): {text}", level=rr.TextLogLevel.WARN)
+
     def phantom(self, phantom, wMo: np.ndarray) -> None:
         """The world's axes (z up) and the organ and cavity meshes of a [phantom] table, posed by wMo:
         the cavity's pose static, the organ's at the current time (organ_pose moves it)."""
