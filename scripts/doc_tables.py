@@ -273,8 +273,8 @@ MEANINGS = {
         "urdf": ("", "the endoscope's URDF"),
         "base_xyz": ("m", "base position, world"),
         "base_rpy_deg": ("deg", "base orientation (base z: the insertion direction)"),
-        "insertion_m": ("m", "insertion, held"),
-        "roll_deg": ("deg", "roll, held"),
+        "insertion_m": ("m", "insertion, held (within the URDF's joint limits: 0 .. 0.3 m for the bundled one)"),
+        "roll_deg": ("deg", "roll, held (within the URDF's joint limits: -180 .. 180 for the bundled one)"),
         "motors0_rad": ("rad", "the two motors' start positions"),
     },
     "CableSection": {

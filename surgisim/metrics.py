@@ -8,9 +8,10 @@ import numpy as np
 
 SETTLE_PX = 1.0
 
-#: Every run reports these.
-COMMON = ("fulcrum_error_max_m", "features_lost_frames", "rejected_commands", "frames", "sim_time_s",
-          "wall_time_s", "realtime_factor")
+#: Every run of a fulcrum holder reports these (runner.Loop.metrics; the plant's counts of
+#: physics steps beyond its limits, plants/fulcrum.py).
+COMMON = ("fulcrum_error_max_m", "joint_limit_violations", "velocity_limit_violations", "features_lost_frames",
+          "rejected_commands", "frames", "sim_time_s", "wall_time_s", "realtime_factor")
 
 
 def rms(x: np.ndarray) -> float:

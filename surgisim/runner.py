@@ -293,6 +293,8 @@ class Loop:
         """The task's metrics (its Task.metrics), None where undefined."""
         sim_time = self.t
         common = {"fulcrum_error_max_m": getattr(self.plant, "fulcrum_max", None),
+                  "joint_limit_violations": getattr(self.plant, "joint_limit_violations", None),
+                  "velocity_limit_violations": getattr(self.plant, "velocity_limit_violations", None),
                   "rejected_commands": self.rejected_commands, "frames": len(self.history.frame_t),
                   "sim_time_s": sim_time, "wall_time_s": wall_time_s,
                   "realtime_factor": sim_time / wall_time_s if wall_time_s > 0 else None}

@@ -21,6 +21,7 @@ def test_marker_reaches_the_line_then_the_point_while_staying_on_the_line(make_s
     assert metrics["final_stage"] == "done" and metrics["final_error_px"] < 1.0
     assert metrics["maintained_error_max_px"] < 3.0           # stayed near the line while sliding along it
     assert metrics["features_lost_frames"] == 0 and metrics["landmark_held_frames"] > 0
+    assert metrics["joint_limit_violations"] == 0 and metrics["velocity_limit_violations"] == 0
     rows = entity_rows(tmp_path / "alignment.rrd")
     for entity in ("/world/camera/image", "/world/camera/image/features", "/world/camera/image/line",
                    "/plots/stage_error/0", "/plots/stage_error/1", "/world/landmark_a"):

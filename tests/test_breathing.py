@@ -25,6 +25,7 @@ def test_prediction_keeps_the_residual_within_a_fifth_of_the_breathing_after_thr
     assert metrics["residual_ratio"] <= 0.2 and metrics["residual_ratio_mm"] <= 0.2
     assert metrics["freq_error_ratio"] < 0.05            # locked on the breathing rate
     assert metrics["features_lost_frames"] == 0
+    assert metrics["joint_limit_violations"] == 0 and metrics["velocity_limit_violations"] == 0
 
 
 def test_prediction_beats_feedback_alone_with_the_same_gain(runs):

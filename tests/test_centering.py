@@ -20,6 +20,7 @@ def test_scenario_meets_its_criteria(tmp_path, capsys):
     assert m["max_overshoot_ratio"] < 0.1
     assert m["features_lost_frames"] == 0
     assert m["detection_error_max_px"] < 0.5  # the distractor was never taken for the spot
+    assert m["joint_limit_violations"] == 0 and m["velocity_limit_violations"] == 0
     for key in ("frames", "sim_time_s", "wall_time_s", "realtime_factor"):
         assert m[key] > 0
 

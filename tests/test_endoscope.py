@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from conftest import cli_metrics, load_error, record_briefly, run_metrics
+from surgisim.errors import ScenarioError
 
 SCENARIO = "endoscope_breathing"
 
@@ -35,6 +36,7 @@ def test_repetitive_control_learns_the_breathing_within_four_periods(repetitive)
     # seeds 0-9), a band that leaves out its prior (0.28 Hz: 3.57 s, 7% off)
     assert abs(repetitive["estimated_period_s"] - 1 / 0.3) < 0.05 / 0.3
     assert repetitive["features_lost_frames"] == 0
+    assert repetitive["joint_limit_violations"] == 0                # the bending within the section's stop
 
 
 def test_repetitive_control_is_three_times_better_than_proportional_after_learning(repetitive, proportional):
@@ -62,6 +64,15 @@ def test_identified_jacobian_and_chain(repetitive):
 ])
 def test_bad_keys_are_one_line_errors(override, message):
     assert re.search(message, load_error(SCENARIO, override))
+
+
+@pytest.mark.parametrize("override, message", [
+    ("endoscope.roll_deg=200", r"endoscope.roll_deg: expected a value within the URDF's joint limits -180 .. 180, got 200"),
+    ("endoscope.insertion_m=0.4", r"endoscope.insertion_m: expected a value within the URDF's joint limits 0 .. 0.3, got 0.4"),
+])
+def test_a_held_joint_beyond_the_urdfs_limits_is_refused(make_sim, override, message):
+    with pytest.raises(ScenarioError, match=message):
+        make_sim(SCENARIO, override)
 
 
 def test_a_short_run_records(tmp_path, make_sim):

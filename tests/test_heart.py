@@ -37,6 +37,8 @@ def test_the_heart_rate_is_locked_and_the_tip_follows_the_heart(predictive):
     assert predictive["freq_error_ratio"] < 0.02
     assert predictive["time_unlocked_s"] < 7.0
     assert predictive["rejected_commands"] == 0 and predictive["mark_lost_frames"] == 0
+    # within the scenario's fast drives (velocity_limit above the URDF's) and the joints' limits
+    assert predictive["joint_limit_violations"] == 0 and predictive["velocity_limit_violations"] == 0
 
 
 def test_prediction_beats_feedback_alone(predictive, feedback):

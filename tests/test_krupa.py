@@ -28,6 +28,7 @@ def test_scenario_meets_its_criteria(krupa_run):
     assert m["final_error_px"] < 1 and m["depth_error_mm"] < 1 and m["final_depth_error_mm"] < 1
     assert m["jw_stable"] and m["detection_precision"] >= 0.99 and m["detection_recall"] >= 0.98
     assert sim.stages.stage == "position" and m["retrieval_time_s"] > 0
+    assert m["joint_limit_violations"] == 0 and m["velocity_limit_violations"] == 0
 
 
 def test_open_loop_jw_is_within_10_percent_of_the_true_jacobian(krupa_run):

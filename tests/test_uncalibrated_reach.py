@@ -14,6 +14,7 @@ def test_reaches_the_goal_from_test_moves(make_sim):
     assert metrics["final_error_px"] < 1.0
     assert metrics["jacobian_error_initial"] < 0.05      # the test moves' central differences
     assert metrics["final_stage"] == "done"
+    assert metrics["joint_limit_violations"] == 0 and metrics["velocity_limit_violations"] == 0
     # the controller moved only the joints it identified
     q = np.array(sim.history.q)
     assert np.ptp(q[:, 2]) == 0 and np.ptp(q[:, 3]) == 0

@@ -80,6 +80,14 @@ def polar(bend) -> tuple[float, float]:
     return theta, float(np.arctan2(by, bx)) if theta > 0.0 else 0.0
 
 
+def within_stop(bend, theta_max: float) -> np.ndarray:
+    """The bending (bend_x, bend_y), rad, held at the section's stop: theta = |bend| at most
+    theta_max, the bending plane phi kept."""
+    bend = np.asarray(bend, dtype=float)
+    theta = float(np.hypot(*bend))
+    return bend * (theta_max / theta) if theta > theta_max else bend
+
+
 def arc_pose(theta: float, phi: float, length: float) -> np.ndarray:
     """4x4 pose of the exact constant-curvature tip in the section's base frame (Webster & Jones:
     R = Rz(phi) Ry(theta) Rz(-phi), p as in the module docstring); theta in rad, length in m."""
@@ -122,6 +130,10 @@ class FlexibleEndoscope:
         #: bending-section length L (m): the links between the first and the last y joint
         first, last = (self.model.getJointId(f"bend_{k}") for k in (0, self.segments))
         self.length = float(sum(self.model.jointPlacements[j].translation[2] for j in range(first + 1, last + 1)))
+        #: the URDF's limits of q (insertion m, roll rad, phi rad, t_0 theta rad)
+        self.lower, self.upper = self.model.lowerPositionLimit.copy(), self.model.upperPositionLimit.copy()
+        #: the largest bending theta (rad): the first y joint's upper limit over its share t_0
+        self.theta_max = float(self.upper[_THETA] * self.theta_per_q)
 
     def configuration(self, x) -> np.ndarray:
         """Pinocchio q (insertion, roll, phi, t_0 theta) for controls x."""

@@ -1,12 +1,28 @@
 """Joint-space actuation: the drive's response to rate commands, velocity saturation and position
-limits."""
+limits, and the tests of a joint state against those limits."""
 import numpy as np
+
+#: How far past a limit a joint must lie to count as beyond it: rounding only (np.clip holds a
+#: position exactly at its limit; a rate recovered as (q_next - q) / dt carries rounding of about
+#: 1e-16 |q| / dt), far below any physical excursion.
+POSITION_TOL = 1e-9   # rad or m
+RATE_TOL = 1e-9       # relative to the velocity limit
 
 
 def saturate(qdot: np.ndarray, vmax: np.ndarray) -> np.ndarray:
     """Scale the whole rate vector so that no joint exceeds its velocity limit (keeps direction)."""
     ratio = np.max(np.abs(qdot) / vmax)
     return qdot / ratio if ratio > 1.0 else qdot
+
+
+def beyond_position(q: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> bool:
+    """Whether a joint lies outside [lower, upper] by more than POSITION_TOL (rad or m)."""
+    return bool(np.any(q < lower - POSITION_TOL) or np.any(q > upper + POSITION_TOL))
+
+
+def beyond_rate(qdot: np.ndarray, vmax: np.ndarray) -> bool:
+    """Whether a joint's rate exceeds its velocity limit by more than RATE_TOL of the limit."""
+    return bool(np.any(np.abs(qdot) > vmax * (1.0 + RATE_TOL)))
 
 
 def integrate(q: np.ndarray, qdot: np.ndarray, dt: float, lower: np.ndarray, upper: np.ndarray):

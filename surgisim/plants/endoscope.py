@@ -3,17 +3,24 @@
 The base pose wMb (base z the insertion direction) and the insertion (m) and roll held from the
 [endoscope] table; the bending section is driven by two motors through the cable transmission
 (kinematics/transmission.py: backlash, dead zone, compliance). The motors are position-servoed,
-ideally: a setpoint is where the motor is once it has reached the plant, and the bending it gives
-poses PyBullet's chain (continuum.py joint_values). The camera at the tip is posed by Pinocchio's
-model of the same URDF.
+ideally: a setpoint is where the motor is once it has reached the plant, and the bending it gives,
+held at the section's stop (theta at most the URDF's limit, continuum.py within_stop; the motors
+turn on past it, no stall modelled), poses PyBullet's chain (continuum.py joint_values). The camera
+at the tip is posed by Pinocchio's model of the same URDF.
+
+joint_limit_violations counts the physics steps at whose end the configuration (insertion, roll,
+bending plane, bending) lies beyond the URDF's joint limits (kinematics/joints.py beyond_position):
+zero while the stop holds. The motors have no rate limit (ideal servos, a setpoint is reached
+within its step), so there is no velocity limit to count.
 """
 import math
 
 import numpy as np
 
-from surgisim.errors import loading
+from surgisim.errors import ScenarioError, loading
 from surgisim.fields import resolve
-from surgisim.kinematics.continuum import FlexibleEndoscope
+from surgisim.kinematics.continuum import FlexibleEndoscope, within_stop
+from surgisim.kinematics.joints import beyond_position
 from surgisim.kinematics.transmission import CableDrive, CableTransmission
 from surgisim.linalg import homogeneous, rpy_matrix
 
@@ -33,9 +40,16 @@ class CableEndoscope:
         with loading(source, "endoscope.urdf"):
             self.robot, self.links = scene.load_robot(urdf, self.wMb)
             self.model = FlexibleEndoscope(urdf, self.wMb)
+        held = {"insertion_m": (self.model.lower[0], self.model.upper[0]),
+                "roll_deg": tuple(np.degrees([self.model.lower[1], self.model.upper[1]]))}
+        for key, (lo, hi) in held.items():
+            if not lo <= getattr(endoscope, key) <= hi:
+                raise ScenarioError(f"{source}: endoscope.{key}: expected a value within the URDF's joint limits "
+                                    f"{lo:.4g} .. {hi:.4g}, got {getattr(endoscope, key):g}")
         self.params = transmission(cables)
         self.motors = np.array(endoscope.motors0_rad)
         self.drive = CableDrive(self.params, self.motors)
+        self.joint_limit_violations = 0      # physics steps (see the module docstring)
         self.command(self.motors)
 
     def controls(self, bend: np.ndarray | None = None) -> np.ndarray:
@@ -52,8 +66,11 @@ class CableEndoscope:
     def command(self, motors: np.ndarray | None) -> None:
         if motors is not None:
             self.motors = motors
-        self.bend = self.drive(self.motors)
+        self.bend = within_stop(self.drive(self.motors), self.model.theta_max)
         self.scene.set_joints(self.robot, self.model.joint_values(self.controls()))
 
     def advance(self, dt: float) -> None:
-        """Nothing moves between setpoints (ideal position servos)."""
+        """Nothing moves between setpoints (ideal position servos); the configuration is checked
+        against the joint limits."""
+        self.joint_limit_violations += beyond_position(self.model.configuration(self.controls()),
+                                                       self.model.lower, self.model.upper)

@@ -4,11 +4,18 @@ A command (joint rates, rad/s and m/s) is clipped to the velocity limits when it
 drives; over each physics step the drives respond (a first-order lag and an acceleration limit,
 ideal by default; kinematics/joints.py), the joints integrate within their position limits and
 PyBullet's robot is posed; the fulcrum error is measured on PyBullet's shaft link (truth).
+
+The plant counts, from its true state over the physics steps it has advanced, the steps at whose
+end a joint lies beyond its position limits (joint_limit_violations) and the steps over which a
+joint moved faster than its velocity limit (velocity_limit_violations: the rate it actually moved,
+(q_next - q) / dt, against the plant's velocity_limit), each past the rounding tolerances of
+kinematics/joints.py. The drives and the clamp keep both at zero; a step that broke a limit counts
+once, however many joints broke it.
 """
 import numpy as np
 
 from surgisim.fields import resolve
-from surgisim.kinematics.joints import integrate, respond, saturate
+from surgisim.kinematics.joints import beyond_position, beyond_rate, integrate, respond, saturate
 from surgisim.kinematics.rcm import SHAFT_LINK, FulcrumHolder, fulcrum_error
 from surgisim.linalg import homogeneous, rpy_matrix
 from surgisim.errors import ScenarioError, loading
@@ -45,6 +52,8 @@ class FulcrumPlant:
         self.qdot = np.zeros(4)
         self.scene.set_joints(self.robot, self.q)
         self.fulcrum_now = self.fulcrum_max = self.fulcrum_error()
+        self.joint_limit_violations = 0      # physics steps (see the module docstring)
+        self.velocity_limit_violations = 0
 
     def encoders(self) -> np.ndarray:
         return self.q.copy()
@@ -59,6 +68,8 @@ class FulcrumPlant:
     def advance(self, dt: float) -> None:
         qdot = respond(self.qdot, self.qdot_cmd, dt, self.time_constant, self.accel_limit)
         self.q, self.qdot = integrate(self.q, qdot, dt, self.holder.lower, self.holder.upper)
+        self.joint_limit_violations += beyond_position(self.q, self.holder.lower, self.holder.upper)
+        self.velocity_limit_violations += beyond_rate(self.qdot, self.velocity_limit)
         self.scene.set_joints(self.robot, self.q)
         self.fulcrum_now = self.fulcrum_error()
         self.fulcrum_max = max(self.fulcrum_max, self.fulcrum_now)
