@@ -40,14 +40,51 @@ from surgisim.world.phantom import MovingOrgan, motion_from_section
 from surgisim.world.scene import Lighting, Scene
 
 
+class Rows:
+    """Rows of one shape (the first row's), appended one at a time into one float64 array that
+    doubles when full: 8 bytes a number, where a list of small numpy arrays costs about 100 bytes
+    of object per row besides. Read like a list of rows (len, indexing, iteration: views) or
+    whole, (n, *shape): np.array(rows) a copy, rows.array a view."""
+
+    def __init__(self):
+        self._data: np.ndarray | None = None
+        self._n = 0
+
+    def append(self, row) -> None:
+        if self._data is None:
+            self._data = np.empty((16, *np.shape(row)))
+        elif self._n == len(self._data):
+            self._data = np.concatenate([self._data, np.empty_like(self._data)])
+        self._data[self._n] = row
+        self._n += 1
+
+    @property
+    def array(self) -> np.ndarray:
+        """The rows so far, (n, *shape) (a view; (0,) before the first)."""
+        return np.empty(0) if self._data is None else self._data[:self._n]
+
+    def __array__(self, dtype=None, copy=None):
+        rows = self.array if dtype is None else self.array.astype(dtype, copy=False)
+        return rows.copy() if copy else rows      # np.array copies (the rows stay the run's), np.asarray need not
+
+    def __len__(self) -> int:
+        return self._n
+
+    def __getitem__(self, index):
+        return self.array[index]
+
+    def __iter__(self):
+        return iter(self.array)
+
+
 @dataclass
 class History:
     """Per delivered frame (times are exposure times, s), and the plant's encoders after each
-    control step."""
+    control step; each a Rows."""
 
-    frame_t: list = field(default_factory=list)
-    wMc: list = field(default_factory=list)           # camera pose at the exposure (truth)
-    q: list = field(default_factory=list)
+    frame_t: Rows = field(default_factory=Rows)
+    wMc: Rows = field(default_factory=Rows)           # camera pose at the exposure (truth)
+    q: Rows = field(default_factory=Rows)
 
 
 def load_phantom(scene: Scene, sc: Scenario) -> tuple[np.ndarray, int, MovingOrgan]:

@@ -15,7 +15,7 @@ from surgisim.camera.model import Intrinsics
 from surgisim.checks import check_loop
 from surgisim.fields import choice, num, vector
 from surgisim.parts import ControlContext, build_part
-from surgisim.runner import Loop
+from surgisim.runner import Loop, Rows
 from surgisim.sections import Camera, Phantom, Robot, Run, Task, Timing
 from surgisim.world.lights import LaserPointer
 
@@ -59,8 +59,8 @@ class Centering(Loop):
         self.laser = LaserPointer(self.scene, sc.laser.origin_m, sc.laser.aim_m, sc.laser.spot_radius_m)
         self.controller = self.make_controller()
         self.perception = build_part(sc.vision, "vision", "perception", sc.source, self.context)
-        self.measured_px: list = []   # per processed frame: (u, v), or nan when lost
-        self.true_px: list = []       # per processed frame: (u, v), or nan when out of view (truth)
+        self.measured_px = Rows()     # per processed frame: (u, v), or nan when lost
+        self.true_px = Rows()         # per processed frame: (u, v), or nan when out of view (truth)
 
     def make_controller(self):
         """The [controller] table's law (parts.py), told the holder's model, the calibration the

@@ -41,7 +41,7 @@ from surgisim.kinematics.transmission import backlash_deg, bending_per_motor
 from surgisim.linalg import homogeneous, rpy_matrix
 from surgisim.parts import Measurement
 from surgisim.plants.endoscope import CableEndoscope
-from surgisim.runner import Loop
+from surgisim.runner import Loop, Rows
 from surgisim.sections import BarePhantom, Camera, OrganMotion, Run, Task, Timing
 from surgisim.vision.tracking import PatchParams, PatchTracker
 
@@ -179,8 +179,8 @@ class Endoscope(Loop):
         self.rP: np.ndarray | None = None          # the target in the organ's rest frame (truth)
         self.wMc_ref: np.ndarray | None = None     # the camera at motion.start_s (truth)
         self.bend_ref: np.ndarray | None = None
-        self.true_px: list = []
-        self.measured_px: list = []
+        self.true_px = Rows()        # per processed frame: the target's true pixel
+        self.measured_px = Rows()    # per processed frame: the tracked pixel, nan when lost
 
     def target_px(self, wMc: np.ndarray, t: float) -> np.ndarray:
         """The target's true pixel seen from wMc at time t."""
