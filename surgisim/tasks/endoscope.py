@@ -41,7 +41,7 @@ from surgisim.kinematics.transmission import backlash_deg, bending_per_motor
 from surgisim.linalg import homogeneous, rpy_matrix
 from surgisim.parts import Measurement
 from surgisim.plants.endoscope import CableEndoscope
-from surgisim.runner import Loop
+from surgisim.runner import Loop, Rows
 from surgisim.sections import BarePhantom, Camera, Faults, OrganMotion, Run, Task, Timing
 from surgisim.vision.tracking import PatchParams, PatchTracker
 
@@ -148,8 +148,8 @@ def check_endoscope(where: str, s) -> None:
 #: The flexible endoscope on the breathing liver (tasks/endoscope.py; per-period values are lists).
 METRICS = ("mode", "backlash_compensation", "rms_disturbance_px", "rms_residual_px", "residual_ratio", "residual_ratio_whole",
            "rms_residual_per_period_px", "residual_ratio_per_period", "periods_to_converge", "estimated_period_s",
-           "jacobian_relative_error", "tip_arc_error_m", "backlash_deg", "final_stage", "features_lost_frames",
-           "frames", "sim_time_s", "wall_time_s", "realtime_factor")
+           "jacobian_relative_error", "tip_arc_error_m", "backlash_deg", "final_stage", "joint_limit_violations",
+           "features_lost_frames", "frames", "sim_time_s", "wall_time_s", "realtime_factor")
 
 SETTLE_PERIODS = 3       # breathing periods the repetitive controller learns before the overall residual
 CONVERGED_RATIO = 0.15   # periods_to_converge: the first period from which every one stays at or below this ratio
@@ -182,8 +182,8 @@ class Endoscope(Loop):
         self.rP: np.ndarray | None = None          # the target in the organ's rest frame (truth)
         self.wMc_ref: np.ndarray | None = None     # the camera at motion.start_s (truth)
         self.bend_ref: np.ndarray | None = None
-        self.true_px: list = []
-        self.measured_px: list = []
+        self.true_px = Rows()        # per processed frame: the target's true pixel
+        self.measured_px = Rows()    # per processed frame: the tracked pixel, nan when lost
 
     def target_px(self, wMc: np.ndarray, t: float) -> np.ndarray:
         """The target's true pixel seen from wMc at time t."""
