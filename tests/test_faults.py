@@ -34,6 +34,7 @@ def _safe(metrics: dict, sim, q: np.ndarray) -> None:
     assert np.all(np.isfinite(q))
     assert np.all(q >= holder.lower - 1e-12) and np.all(q <= holder.upper + 1e-12)
     assert metrics["rejected_commands"] == 0
+    assert metrics["joint_limit_violations"] == 0 and metrics["velocity_limit_violations"] == 0
 
 
 def _moved(t_q, q, t0: float, t1: float) -> float:
