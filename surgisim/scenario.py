@@ -242,7 +242,7 @@ def from_tables(tables: dict, name: str = "scenario", source: str = "<python>", 
     base = Path.cwd() if base is None else base
 
     task_name = raw.pop("task", "centering")
-    if task_name not in TASKS:
+    if not isinstance(task_name, str) or task_name not in TASKS:
         raise ScenarioError(f"{where}: task: expected one of {', '.join(map(repr, TASKS))}, got {task_name!r}")
     task = TASKS[task_name]
     tables = [*task.sections, "expect"]

@@ -148,3 +148,21 @@ def test_a_two_sided_criterion_holds_only_within_its_tolerance():
     assert criterion.holds({"iterations_constant": 194}) and criterion.holds({"iterations_constant": 188})
     assert not criterion.holds({"iterations_constant": 195}) and not criterion.holds({"iterations_constant": 172})
     assert not criterion.holds({"iterations_constant": None})
+
+
+# Found by fuzzing the bundled scenarios and running their mutants (tests/test_fuzz.py); each test's
+# comment says what the input did before.
+def scenario_text(name: str) -> str:
+    """A bundled scenario's text, to change one line of."""
+    return (ROOT / "scenarios" / f"{name}.toml").read_text()
+
+
+def test_a_task_that_is_not_a_string_is_named(tmp_path):
+    message = error_of(write(tmp_path, 'task = ["centering"]\n'))   # was TypeError: unhashable type: 'list'
+    assert "task: expected one of 'alignment'" in message and "got ['centering']" in message
+
+
+def test_a_stage_error_that_is_not_a_string_is_named(tmp_path):
+    text = scenario_text("alignment_task").replace('error = "point_to_line"\npoint', 'error = {}\npoint', 1)
+    message = error_of(write(tmp_path, text))   # was TypeError: unhashable type: 'dict'
+    assert "sequence[0].error: expected one of 'point_to_point'" in message and "got {}" in message

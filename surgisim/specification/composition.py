@@ -276,7 +276,7 @@ def _alignment(where: str, path: str, table, features, extra=(), required=()) ->
     if not isinstance(table, dict):
         raise ScenarioError(f"{where}: {path}: expected a table with error = KIND and its points, got {table!r}")
     kind = table.get("error")
-    if kind not in ERRORS:
+    if not isinstance(kind, str) or kind not in ERRORS:
         raise ScenarioError(f"{where}: {path}.error: expected {EXPECTED['error']}, got {kind!r}")
     keys = ERRORS[kind]
     _keys(where, path, table, ("error", *keys, *extra, *required), ("error", *keys, *required))
