@@ -10,7 +10,7 @@ from pathlib import Path
 import cv2
 
 from surgisim import data
-from surgisim.errors import ScenarioError
+from surgisim.errors import ScenarioError, shown
 
 
 def resolve(relative: str, base: Path | None = None) -> Path:
@@ -126,7 +126,7 @@ def check_value(where: str, key: str, value, meta: dict, base: Path | None = Non
             return value
         found = data.find_file(value, base)
         if found is None:
-            looked = " or ".join(str(p) for p in data.candidates(value, base))
+            looked = " or ".join(shown(str(p)) for p in data.candidates(value, base))
             raise ScenarioError(f"{where}: {key}: file not found: {value!r} (looked for {looked})")
         if kind == "image" and cv2.imread(str(found), cv2.IMREAD_REDUCED_GRAYSCALE_8) is None:
             raise ScenarioError(f"{where}: {key}: expected an image file (PNG, JPEG), got {found}")

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from surgisim import data
-from surgisim.errors import ScenarioError
+from surgisim.errors import ScenarioError, shown
 from surgisim.fields import check_value, plain_rules, resolve
 from surgisim.parts import PART_KEYS, find_class, part_class
 from surgisim.specification import build_sequence
@@ -155,7 +155,7 @@ def _build(section_cls, where: str, section: str, table: dict, base: Path, overr
     values = {}
     for key, value in table.items():
         if key not in fields:
-            raise ScenarioError(f"{where}: unknown key {section}.{key}{_suggest(key, fields)}")
+            raise ScenarioError(f"{where}: unknown key {section}.{shown(key)}{_suggest(key, fields)}")
         values[key] = check_value(where, f"{section}.{key}", value, fields[key].metadata,
                                   Path.cwd() if (section, key) in overridden else base)
     return section_cls(**values)
@@ -165,7 +165,7 @@ def _criteria(where: str, table: dict, metrics: tuple) -> tuple[Criterion, ...]:
     out = []
     for metric, rule in table.items():
         if metric not in metrics:
-            raise ScenarioError(f"{where}: unknown metric expect.{metric}{_suggest(metric, metrics)}")
+            raise ScenarioError(f"{where}: unknown metric expect.{shown(metric)}{_suggest(metric, metrics)}")
         text = str(rule).strip()
         op = next((o for o in ("<=", ">=", "==", "<", ">") if text.startswith(o)), None)
         tolerance = 0.0
@@ -259,7 +259,7 @@ def from_tables(tables: dict, name: str = "scenario", source: str = "<python>", 
     sequence = _sequence(where, raw.pop("sequence", None), task)
     for section, table in raw.items():
         if section not in tables:
-            raise ScenarioError(f"{where}: unknown section [{section}]{_suggest(section, tables)}")
+            raise ScenarioError(f"{where}: unknown section [{shown(section)}]{_suggest(section, tables)}")
         if not isinstance(table, dict):
             raise ScenarioError(f"{where}: {section}: expected a [{section}] table, got {table!r}")
     built = {s: _build(cls, where, s, raw.get(s, {}), base, overridden) for s, cls in task.sections.items()}

@@ -166,3 +166,19 @@ def test_a_stage_error_that_is_not_a_string_is_named(tmp_path):
     text = scenario_text("alignment_task").replace('error = "point_to_line"\npoint', 'error = {}\npoint', 1)
     message = error_of(write(tmp_path, text))   # was TypeError: unhashable type: 'dict'
     assert "sequence[0].error: expected one of 'point_to_point'" in message and "got {}" in message
+
+
+@pytest.mark.parametrize("before, after, fragment", [
+    ("[vision]", '[vision]\n"a\\nb" = 1', "unknown key vision.'a\\nb'"),
+    ("[vision]", '["a\\nb"]\n[vision]', "unknown section ['a\\nb']"),
+    ("[expect]", '[expect]\n"a\\nb" = "< 1"', "unknown metric expect.'a\\nb'"),
+    ('organ_mesh = "phantoms/liver.obj"', 'organ_mesh = "a\\nb.obj"', "file not found: 'a\\nb.obj' (looked for '"),
+])
+def test_names_with_a_newline_keep_the_message_on_one_line(tmp_path, before, after, fragment):
+    message = error_of(write(tmp_path, BASE.replace(before, after)))   # was two lines (error_of checks one)
+    assert fragment in message, message
+
+
+def test_a_stage_key_with_a_newline_keeps_the_message_on_one_line(tmp_path):
+    text = scenario_text("alignment_task").replace("done_px = 0.5\nhold = 5", 'done_px = 0.5\n"a\\nb" = 5', 1)
+    assert "sequence[0].'a\\nb': unknown key" in error_of(write(tmp_path, text))   # was two lines

@@ -38,7 +38,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from surgisim.errors import ScenarioError
+from surgisim.errors import ScenarioError, shown
 from surgisim.fields import check_value
 from surgisim.specification import primitives
 
@@ -254,7 +254,7 @@ def _keys(where: str, path: str, table: dict, allowed, required) -> None:
     for k in table:
         if k not in allowed:
             hint = difflib.get_close_matches(k, list(allowed), n=1, cutoff=0.5)
-            raise ScenarioError(f"{where}: {path}.{k}: unknown key"
+            raise ScenarioError(f"{where}: {path}.{shown(k)}: unknown key"
                                 + (f" (did you mean {hint[0]!r}?)" if hint else f" (valid: {', '.join(allowed)})"))
     for k in required:
         if k not in table:
