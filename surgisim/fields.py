@@ -94,6 +94,14 @@ def _number(x) -> bool:
     return isinstance(x, (int, float)) and not isinstance(x, bool)
 
 
+def _finite(x) -> bool:
+    """A number that is finite as a float: not NaN, not infinite, not an integer too large for a float."""
+    try:
+        return math.isfinite(x)
+    except OverflowError:
+        return False
+
+
 def check_value(where: str, key: str, value, meta: dict, base: Path | None = None):
     """Validate one value against its field's rules; returns the value converted (a path: the
     absolute path of the file it names, looked for in base first, then in the bundled data)."""
@@ -110,7 +118,7 @@ def check_value(where: str, key: str, value, meta: dict, base: Path | None = Non
         what = ("an integer" if kind == "int" else "a finite number") + (f" {bounds(meta)}" if bounds(meta) else "")
         if meta.get("options"):
             what = "one of " + ", ".join(map(str, meta["options"]))
-        if not _number(value) or (kind == "int" and not isinstance(value, int)) or not math.isfinite(value) \
+        if not _number(value) or (kind == "int" and not isinstance(value, int)) or not _finite(value) \
                 or not in_bounds(value) or (meta.get("options") and value not in meta["options"]):
             fail(what)
         return int(value) if kind == "int" else float(value)
@@ -136,7 +144,7 @@ def check_value(where: str, key: str, value, meta: dict, base: Path | None = Non
         what = f"a list of {n} finite numbers" if n else "a list of finite numbers"
         if meta["allow_empty"]:
             what += " (or [])"
-        if not isinstance(value, list) or not all(_number(x) and math.isfinite(x) for x in value):
+        if not isinstance(value, list) or not all(_number(x) and _finite(x) for x in value):
             fail(what)
         if (not value and not meta["allow_empty"]) or (value and n and len(value) != n):
             fail(what)
@@ -150,7 +158,7 @@ def check_value(where: str, key: str, value, meta: dict, base: Path | None = Non
     if kind == "rows":
         w = meta["width"]
         if not isinstance(value, list) or not all(
-                isinstance(r, list) and len(r) == w and all(_number(x) and math.isfinite(x) for x in r) for r in value):
+                isinstance(r, list) and len(r) == w and all(_number(x) and _finite(x) for x in r) for r in value):
             fail(f"a list of [{', '.join(['number'] * w)}] rows")
         return tuple(tuple(float(x) for x in r) for r in value)
     raise AssertionError(kind)

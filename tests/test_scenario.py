@@ -182,3 +182,14 @@ def test_names_with_a_newline_keep_the_message_on_one_line(tmp_path, before, aft
 def test_a_stage_key_with_a_newline_keeps_the_message_on_one_line(tmp_path):
     text = scenario_text("alignment_task").replace("done_px = 0.5\nhold = 5", 'done_px = 0.5\n"a\\nb" = 5', 1)
     assert "sequence[0].'a\\nb': unknown key" in error_of(write(tmp_path, text))   # was two lines
+
+
+@pytest.mark.parametrize("before, after, fragment", [
+    ("fx = 280.0", f"fx = {10**400}", "camera.fx: expected a finite number > 0, got 1000"),
+    ("q0 = [0.1,", f"q0 = [{10**400},", "robot.q0: expected a list of 4 finite numbers, got [1000"),
+    ("highlights = [[-0.012,", f"highlights = [[{10**400},",
+     "phantom.highlights: expected a list of [number, number, number] rows"),
+])
+def test_an_integer_too_large_for_a_float_is_not_finite(tmp_path, before, after, fragment):
+    message = error_of(write(tmp_path, BASE.replace(before, after)))   # was OverflowError
+    assert fragment in message, message[:200]
