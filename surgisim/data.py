@@ -22,7 +22,10 @@ def root() -> Path:
 def candidates(relative: str, base: Path | None = None) -> list[Path]:
     """Where a path value is looked for, in order: itself if absolute; else base (when given),
     then the bundled data."""
-    p = Path(relative).expanduser()
+    try:
+        p = Path(relative).expanduser()
+    except RuntimeError:     # "~user/..." of no such user: the path as written
+        p = Path(relative)
     if p.is_absolute():
         return [p]
     return ([base / p] if base is not None else []) + [root() / p]

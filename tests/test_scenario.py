@@ -193,3 +193,8 @@ def test_a_stage_key_with_a_newline_keeps_the_message_on_one_line(tmp_path):
 def test_an_integer_too_large_for_a_float_is_not_finite(tmp_path, before, after, fragment):
     message = error_of(write(tmp_path, BASE.replace(before, after)))   # was OverflowError
     assert fragment in message, message[:200]
+
+
+def test_a_path_of_no_such_users_home_is_not_found(tmp_path):
+    message = error_of(write(tmp_path, BASE.replace('"phantoms/liver.obj"', '"~no-such-user/liver.obj"')))
+    assert "phantom.organ_mesh: file not found: '~no-such-user/liver.obj'" in message   # was RuntimeError
