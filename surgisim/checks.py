@@ -1,13 +1,20 @@
 """Cross-key rules several tasks share, run when a scenario loads (each check(where, scenario)
 raises a ScenarioError naming the file and the key). A task's own rules live in its module."""
+import math
+
 import numpy as np
 
 from surgisim.errors import ScenarioError
 
 
+def whole(count: float) -> bool:
+    """A count of steps or periods that is a whole number (within 1e-6); an infinite one is not."""
+    return math.isfinite(count) and abs(count - round(count)) <= 1e-6
+
+
 def whole_steps(where: str, key: str, period: float, dt: float) -> None:
     steps = period / dt
-    if abs(steps - round(steps)) > 1e-6 or round(steps) < (1 if key.endswith("_hz") else 0):
+    if not whole(steps) or round(steps) < (1 if key.endswith("_hz") else 0):
         raise ScenarioError(f"{where}: {key}: expected a period that is a whole number of run.physics_dt_s "
                             f"({dt:g} s), got {period:g} s")
 

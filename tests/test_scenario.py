@@ -198,3 +198,20 @@ def test_an_integer_too_large_for_a_float_is_not_finite(tmp_path, before, after,
 def test_a_path_of_no_such_users_home_is_not_found(tmp_path):
     message = error_of(write(tmp_path, BASE.replace('"phantoms/liver.obj"', '"~no-such-user/liver.obj"')))
     assert "phantom.organ_mesh: file not found: '~no-such-user/liver.obj'" in message   # was RuntimeError
+
+
+@pytest.mark.parametrize("scenario, before, after, fragment", [
+    ("laparoscope_centering", "rate_hz = 50.0\nlatency_s", "rate_hz = 5e-324\nlatency_s",
+     "camera.rate_hz: expected a period that is a whole number of run.physics_dt_s (0.002 s), got inf s"),
+    ("laparoscope_centering", "latency_s = 0.02", "latency_s = 1e308",
+     "camera.latency_s: expected a period that is a whole number of run.physics_dt_s"),
+    ("berry_navigation", "latency_s = 0.04", "latency_s = 1e308",
+     "camera.latency_s: expected a whole number of camera periods"),
+    ("krupa_retrieval", "identify_time_s = 0.4", "identify_time_s = 1e308",
+     "controller.identify_time_s: expected a whole number of control periods"),
+])
+def test_an_infinite_count_of_steps_is_not_whole(tmp_path, scenario, before, after, fragment):
+    text = scenario_text(scenario)
+    assert before in text
+    message = error_of(write(tmp_path, text.replace(before, after, 1)))   # was OverflowError
+    assert fragment in message, message

@@ -38,7 +38,7 @@ import numpy as np
 
 from surgisim.camera.acquisition import Frame
 from surgisim.camera.model import Intrinsics
-from surgisim.checks import check_lens
+from surgisim.checks import check_lens, whole
 from surgisim.control.hybrid_task import NavigationLaw
 from surgisim.errors import ScenarioError, loading
 from surgisim.features.bounding_box import BoundingBox, bounding_box_from_mask
@@ -123,7 +123,7 @@ def check_berry(where: str, s) -> None:
     that ends before navigation.start_s is a positioning run; its travel metrics are None.)"""
     c, nav, vision = s.camera, s.navigation, s.vision
     frames = c.latency_s * c.rate_hz
-    if abs(frames - round(frames)) > 1e-6:
+    if not whole(frames):
         raise ScenarioError(f"{where}: camera.latency_s: expected a whole number of camera periods "
                             f"({1.0 / c.rate_hz:g} s), got {c.latency_s:g}")
     check_lens(where, c)

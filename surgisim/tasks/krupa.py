@@ -14,7 +14,7 @@ import numpy as np
 
 from surgisim import metrics
 from surgisim.camera.acquisition import Frame
-from surgisim.checks import check_fixed_camera, check_loop
+from surgisim.checks import check_fixed_camera, check_loop, whole
 from surgisim.control.krupa import KrupaController, KrupaLaw, KrupaParams, Measurement
 from surgisim.errors import ScenarioError
 from surgisim.parts import Measurement as PartsMeasurement
@@ -92,7 +92,7 @@ def check_krupa(where: str, s) -> None:
         raise ScenarioError(f"{where}: controller.jw_px_per_rad: expected an invertible 2x2 matrix, "
                             f"got {list(ctl.jw_px_per_rad)}")
     periods = ctl.identify_time_s * ctl.rate_hz
-    if abs(periods - round(periods)) > 1e-6 or round(periods) < 1:
+    if not whole(periods) or round(periods) < 1:
         raise ScenarioError(f"{where}: controller.identify_time_s: expected a whole number of control periods "
                             f"({1.0 / ctl.rate_hz:g} s), got {ctl.identify_time_s:g}")
     if ctl.identify_settle_s < ctl.compute_delay_s:
