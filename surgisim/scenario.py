@@ -177,7 +177,7 @@ def _criteria(where: str, table: dict, metrics: tuple) -> tuple[Criterion, ...]:
                 value = float(text[len(op):]) if op else math.nan
         except ValueError:
             op = None
-        if op is None or tolerance < 0:
+        if op is None or not (math.isfinite(value) and math.isfinite(tolerance)) or tolerance < 0:
             raise ScenarioError(f"{where}: expect.{metric}: expected a criterion like \"< 0.5\" or \"191 +- 3\", "
                                 f"got {rule!r}")
         out.append(Criterion(metric, op, value, tolerance))

@@ -215,3 +215,9 @@ def test_an_infinite_count_of_steps_is_not_whole(tmp_path, scenario, before, aft
     assert before in text
     message = error_of(write(tmp_path, text.replace(before, after, 1)))   # was OverflowError
     assert fragment in message, message
+
+
+@pytest.mark.parametrize("rule", ["< nan", "<= inf", "nan +- 1", "1 +- inf", "== 1e400"])
+def test_a_criterion_on_a_number_that_is_not_finite_is_refused(rule):
+    message = error_of("laparoscope_centering", (f"expect.final_error_px='{rule}'",))   # was accepted
+    assert f"expect.final_error_px: expected a criterion like \"< 0.5\" or \"191 +- 3\", got '{rule}'" in message
