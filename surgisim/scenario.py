@@ -246,13 +246,6 @@ def from_tables(tables: dict, name: str = "scenario", source: str = "<python>", 
         raise ScenarioError(f"{where}: task: expected one of {', '.join(map(repr, TASKS))}, got {task_name!r}")
     task = TASKS[task_name]
     tables = [*task.sections, "expect"]
-    overridden = set()
-    for text in overrides:
-        section, key, value = parse_override(text)
-        if section not in tables:
-            raise ScenarioError(f"--set {text!r}: unknown section {section!r}{_suggest(section, tables)}")
-        raw.setdefault(section, {})[key] = value
-        overridden.add((section, key))
     description = raw.pop("description", "")
     if not isinstance(description, str):
         raise ScenarioError(f"{where}: description: expected a string, got {description!r}")
@@ -262,6 +255,13 @@ def from_tables(tables: dict, name: str = "scenario", source: str = "<python>", 
             raise ScenarioError(f"{where}: unknown section [{shown(section)}]{_suggest(section, tables)}")
         if not isinstance(table, dict):
             raise ScenarioError(f"{where}: {section}: expected a [{section}] table, got {table!r}")
+    overridden = set()
+    for text in overrides:     # into the file's tables, checked above to be tables
+        section, key, value = parse_override(text)
+        if section not in tables:
+            raise ScenarioError(f"--set {text!r}: unknown section {section!r}{_suggest(section, tables)}")
+        raw.setdefault(section, {})[key] = value
+        overridden.add((section, key))
     built = {s: _build(cls, where, s, raw.get(s, {}), base, overridden) for s, cls in task.sections.items()}
     if sequence is not None:
         built["sequence"] = sequence

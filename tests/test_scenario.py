@@ -221,3 +221,9 @@ def test_an_infinite_count_of_steps_is_not_whole(tmp_path, scenario, before, aft
 def test_a_criterion_on_a_number_that_is_not_finite_is_refused(rule):
     message = error_of("laparoscope_centering", (f"expect.final_error_px='{rule}'",))   # was accepted
     assert f"expect.final_error_px: expected a criterion like \"< 0.5\" or \"191 +- 3\", got '{rule}'" in message
+
+
+def test_an_override_into_a_value_that_is_not_a_table_names_the_file(tmp_path):
+    path = write(tmp_path, "camera = 3\n")
+    message = error_of(path, ("camera.fx=300",))   # was TypeError: 'int' object does not support item assignment
+    assert message == f"{path}: camera: expected a [camera] table, got 3"
