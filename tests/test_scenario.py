@@ -227,3 +227,11 @@ def test_an_override_into_a_value_that_is_not_a_table_names_the_file(tmp_path):
     path = write(tmp_path, "camera = 3\n")
     message = error_of(path, ("camera.fx=300",))   # was TypeError: 'int' object does not support item assignment
     assert message == f"{path}: camera: expected a [camera] table, got 3"
+
+
+def test_an_endoscope_patch_whose_template_leaves_the_image_is_refused_at_load():
+    # was loaded, then the first frame failed: "vision.patch_px: the 24 px template around (79.5, 10.3) leaves ..."
+    message = error_of("endoscope_breathing", ("camera.cy=10.3",))
+    assert ("vision.patch_px (empty: camera.cx, camera.cy): expected a centre whose vision.template_px (24 px) "
+            "template lies inside the 160x120 image, got [79.5, 10.3]") in message
+    assert "vision.patch_px: expected a centre" in error_of("endoscope_breathing", ("vision.patch_px=[150, 60]",))

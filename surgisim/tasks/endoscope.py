@@ -108,7 +108,8 @@ class EndoscopeController(Timing):
 
 def check_endoscope(where: str, s) -> None:
     """The endoscope task: rates and delays in whole physics steps, control at the camera's rate,
-    the identification over (the organ still) before the breathing starts, a breathing to learn."""
+    the identification over (the organ still) before the breathing starts, a breathing to learn, the
+    tracked patch's template inside the image (else the first frame would fail)."""
     c, ctl, mo, v, dt = s.camera, s.controller, s.motion, s.vision, s.run.physics_dt_s
     for key, period in (("camera.rate_hz", 1.0 / c.rate_hz), ("camera.latency_s", c.latency_s),
                         ("controller.compute_delay_s", ctl.compute_delay_s)):
@@ -140,6 +141,12 @@ def check_endoscope(where: str, s) -> None:
     if v.template_px + 2 * v.search_px > min(c.width, c.height):
         raise ScenarioError(f"{where}: vision.search_px: expected vision.template_px + 2 search_px <= the image's "
                             f"smaller side ({min(c.width, c.height)} px), got {v.search_px}")
+    centre = v.patch_px or (c.cx, c.cy)     # the template's, cut as vision/tracking.py's PatchTracker does
+    left, top = (round(x - (v.template_px - 1) / 2.0) for x in centre)
+    if left < 0 or top < 0 or left + v.template_px > c.width or top + v.template_px > c.height:
+        key = "vision.patch_px" if v.patch_px else "vision.patch_px (empty: camera.cx, camera.cy)"
+        raise ScenarioError(f"{where}: {key}: expected a centre whose vision.template_px ({v.template_px} px) "
+                            f"template lies inside the {c.width}x{c.height} image, got [{centre[0]:g}, {centre[1]:g}]")
 
 
 #: The flexible endoscope on the breathing liver (tasks/endoscope.py; per-period values are lists).
