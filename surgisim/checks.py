@@ -59,8 +59,19 @@ def check_loop(where: str, s) -> None:
                             f"({s.vision.min_area_px}), got {s.vision.max_area_px}")
 
 
+def check_view_distance(where: str, section: str, eye, target) -> None:
+    """A camera at [section] eye_m looking at target_m (tasks/krupa.py look_at, which divides the
+    view by its length): a distance between them that does not overflow a float."""
+    with np.errstate(over="ignore"):
+        distance = np.linalg.norm(np.subtract(target, eye))
+    if not np.isfinite(distance):
+        raise ScenarioError(f"{where}: {section}.target_m: expected a point at a finite distance from {section}.eye_m "
+                            f"{list(eye)} (this one overflows a float), got {list(target)}")
+
+
 def check_fixed_camera(where: str, s) -> None:
     """A laparoscope held still (look_at): a view direction that fixes the image's up."""
+    check_view_distance(where, "camera", s.camera.eye_m, s.camera.target_m)
     view = np.subtract(s.camera.target_m, s.camera.eye_m)
     if np.linalg.norm(view) == 0 or np.linalg.norm(np.cross(view, [0.0, 1.0, 0.0])) < 1e-6 * np.linalg.norm(view):
         raise ScenarioError(f"{where}: camera.target_m: expected a point away from camera.eye_m, not straight "

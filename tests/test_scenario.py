@@ -235,3 +235,12 @@ def test_an_endoscope_patch_whose_template_leaves_the_image_is_refused_at_load()
     assert ("vision.patch_px (empty: camera.cx, camera.cy): expected a centre whose vision.template_px (24 px) "
             "template lies inside the 160x120 image, got [79.5, 10.3]") in message
     assert "vision.patch_px: expected a centre" in error_of("endoscope_breathing", ("vision.patch_px=[150, 60]",))
+
+
+@pytest.mark.parametrize("scenario, override, fragment", [
+    ("krupa_retrieval", "camera.eye_m=[1e308, 0, 0.18]",
+     "camera.target_m: expected a point at a finite distance from camera.eye_m [1e+308, 0.0, 0.18]"),
+    ("berry_navigation", "start.target_m=[0, -1e200, 0]", "start.target_m: expected a point at a finite distance"),
+])
+def test_a_camera_whose_view_distance_overflows_is_refused(scenario, override, fragment):
+    assert fragment in error_of(scenario, (override,))   # was loaded, then LinAlgError (singular) in look_at

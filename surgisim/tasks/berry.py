@@ -38,7 +38,7 @@ import numpy as np
 
 from surgisim.camera.acquisition import Frame
 from surgisim.camera.model import Intrinsics
-from surgisim.checks import check_lens, whole
+from surgisim.checks import check_lens, check_view_distance, whole
 from surgisim.control.hybrid_task import NavigationLaw
 from surgisim.errors import ScenarioError, loading
 from surgisim.features.bounding_box import BoundingBox, bounding_box_from_mask
@@ -136,6 +136,7 @@ def check_berry(where: str, s) -> None:
     if not s.controller.desired_size_px < min(c.width, c.height):
         raise ScenarioError(f"{where}: controller.desired_size_px: expected less than the image's smaller side "
                             f"({min(c.width, c.height)} px), got {s.controller.desired_size_px:g}")
+    check_view_distance(where, "start", s.start.eye_m, s.start.target_m)
     view = np.subtract(s.start.target_m, s.start.eye_m)
     if np.linalg.norm(np.cross(view, [0.0, 1.0, 0.0])) < 1e-6:
         raise ScenarioError(f"{where}: start.target_m: expected a point away from start.eye_m, not straight "
