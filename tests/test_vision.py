@@ -2,7 +2,7 @@
 import cv2
 import numpy as np
 
-from surgisim.vision.spots import SpotDetectorParams, detect_spot
+from surgisim.vision.spots import SpotDetectorParams, bright_blobs, detect_spot
 
 PARAMS = SpotDetectorParams(threshold=180, min_area_px=6, max_area_px=2000, max_elongation=2.0)
 
@@ -54,3 +54,15 @@ def test_two_spot_like_blobs_are_ambiguous_not_guessed():
 def test_nothing_bright_means_not_found():
     det = detect_spot(tissue(np.random.default_rng(3)), PARAMS)
     assert det.spot is None and det.status == "not found"
+
+
+def test_a_region_darker_than_its_ring_has_its_own_centroid():
+    """A pixel just over the threshold ringed by a brighter region 2-3 px away: nothing in it stands
+    above the ring's median, so no weight to centre by (was a NaN centroid, and then a ValueError
+    in vision/blink.py: a heart_tracking run with camera.noise_std = 60)."""
+    grey = np.zeros((21, 21), np.uint8)
+    grey[7:14, 7:14] = 200
+    grey[8:13, 8:13] = 0
+    grey[10, 10] = 60
+    blob = next(b for b in bright_blobs(grey, 50) if b.area == 1)
+    assert (blob.u, blob.v) == (10.0, 10.0)

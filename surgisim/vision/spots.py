@@ -61,7 +61,8 @@ def bright_blobs(grey: np.ndarray, threshold: int) -> list[Blob]:
 
     The centroid weighs the region grown by one pixel with its brightness above the local
     background (the median of a ring around it), so the partly lit edge pixels that the
-    threshold cut off still count, and a region's shape comes from its second moments.
+    threshold cut off still count (the region's plain centroid where nothing stands above that
+    background), and a region's shape comes from its second moments.
     """
     n, labels, stats, _ = cv2.connectedComponentsWithStats((grey > threshold).astype(np.uint8), connectivity=8)
     H, W = grey.shape
@@ -77,8 +78,11 @@ def bright_blobs(grey: np.ndarray, threshold: int) -> list[Blob]:
         weight = np.where(grown, np.clip(patch - background, 0.0, None), 0.0)
         vs, us = np.mgrid[y0:y1, x0:x1]
         m = weight.sum()
-        u, v = (weight * us).sum() / m, (weight * vs).sum() / m
         inside = region.astype(bool)
+        if m > 0:
+            u, v = (weight * us).sum() / m, (weight * vs).sum() / m
+        else:   # the ring brighter than the region (noise, a neighbour): no weight to centre by
+            u, v = us[inside].mean(), vs[inside].mean()
         du, dv = us[inside] - us[inside].mean(), vs[inside] - vs[inside].mean()
         cov = np.array([[du @ du, du @ dv], [du @ dv, dv @ dv]]) / area + np.eye(2) / 12.0
         lo, hi = np.linalg.eigvalsh(cov)
