@@ -39,8 +39,10 @@ class Instrument(Holder):
 
 @dataclass(frozen=True)
 class Camera:
-    fx: float = num(280.0, lo=0.0, lo_open=True)
-    fy: float = num(280.0, lo=0.0, lo_open=True)
+    # A focal length of at most 1e6 px: from about 1e9 px the tiny renderer's raster coordinates
+    # overflow and a frame never finishes rendering.
+    fx: float = num(280.0, lo=0.0, lo_open=True, hi=1e6)
+    fy: float = num(280.0, lo=0.0, lo_open=True, hi=1e6)
     cx: float = num(159.5)
     cy: float = num(119.5)
     width: int = integer(320, lo=16, hi=4096)

@@ -185,7 +185,7 @@ def test_a_stage_key_with_a_newline_keeps_the_message_on_one_line(tmp_path):
 
 
 @pytest.mark.parametrize("before, after, fragment", [
-    ("fx = 280.0", f"fx = {10**400}", "camera.fx: expected a finite number > 0, got 1000"),
+    ("fx = 280.0", f"fx = {10**400}", "camera.fx: expected a finite number > 0 and <= 1e+06, got 1000"),
     ("q0 = [0.1,", f"q0 = [{10**400},", "robot.q0: expected a list of 4 finite numbers, got [1000"),
     ("highlights = [[-0.012,", f"highlights = [[{10**400},",
      "phantom.highlights: expected a list of [number, number, number] rows"),
@@ -244,3 +244,9 @@ def test_an_endoscope_patch_whose_template_leaves_the_image_is_refused_at_load()
 ])
 def test_a_camera_whose_view_distance_overflows_is_refused(scenario, override, fragment):
     assert fragment in error_of(scenario, (override,))   # was loaded, then LinAlgError (singular) in look_at
+
+
+def test_a_focal_length_the_renderer_cannot_rasterise_is_refused():
+    # was loaded, then the first frame never finished rendering (PyBullet's tiny renderer, fx >= 1e9)
+    message = error_of("laparoscope_centering", ("camera.fx=1e9",))
+    assert "camera.fx: expected a finite number > 0 and <= 1e+06, got 1000000000.0" in message
