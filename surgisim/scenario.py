@@ -18,7 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from surgisim import data
-from surgisim.errors import ScenarioError
+from surgisim.errors import ScenarioError, shown
 from surgisim.fields import check_value, plain_rules, resolve
 from surgisim.parts import PART_KEYS, find_class, part_class
 from surgisim.sections import FAULT_METRICS
@@ -156,7 +156,7 @@ def _build(section_cls, where: str, section: str, table: dict, base: Path, overr
     values = {}
     for key, value in table.items():
         if key not in fields:
-            raise ScenarioError(f"{where}: unknown key {section}.{key}{_suggest(key, fields)}")
+            raise ScenarioError(f"{where}: unknown key {section}.{shown(key)}{_suggest(key, fields)}")
         values[key] = check_value(where, f"{section}.{key}", value, fields[key].metadata,
                                   Path.cwd() if (section, key) in overridden else base)
     return section_cls(**values)
@@ -166,7 +166,7 @@ def _criteria(where: str, table: dict, metrics: tuple) -> tuple[Criterion, ...]:
     out = []
     for metric, rule in table.items():
         if metric not in metrics:
-            raise ScenarioError(f"{where}: unknown metric expect.{metric}{_suggest(metric, metrics)}")
+            raise ScenarioError(f"{where}: unknown metric expect.{shown(metric)}{_suggest(metric, metrics)}")
         text = str(rule).strip()
         op = next((o for o in ("<=", ">=", "==", "<", ">") if text.startswith(o)), None)
         tolerance = 0.0
@@ -178,7 +178,7 @@ def _criteria(where: str, table: dict, metrics: tuple) -> tuple[Criterion, ...]:
                 value = float(text[len(op):]) if op else math.nan
         except ValueError:
             op = None
-        if op is None or tolerance < 0:
+        if op is None or not (math.isfinite(value) and math.isfinite(tolerance)) or tolerance < 0:
             raise ScenarioError(f"{where}: expect.{metric}: expected a criterion like \"< 0.5\" or \"191 +- 3\", "
                                 f"got {rule!r}")
         out.append(Criterion(metric, op, value, tolerance))
@@ -243,26 +243,26 @@ def from_tables(tables: dict, name: str = "scenario", source: str = "<python>", 
     base = Path.cwd() if base is None else base
 
     task_name = raw.pop("task", "centering")
-    if task_name not in TASKS:
+    if not isinstance(task_name, str) or task_name not in TASKS:
         raise ScenarioError(f"{where}: task: expected one of {', '.join(map(repr, TASKS))}, got {task_name!r}")
     task = TASKS[task_name]
     tables = [*task.sections, "expect"]
-    overridden = set()
-    for text in overrides:
-        section, key, value = parse_override(text)
-        if section not in tables:
-            raise ScenarioError(f"--set {text!r}: unknown section {section!r}{_suggest(section, tables)}")
-        raw.setdefault(section, {})[key] = value
-        overridden.add((section, key))
     description = raw.pop("description", "")
     if not isinstance(description, str):
         raise ScenarioError(f"{where}: description: expected a string, got {description!r}")
     sequence = _sequence(where, raw.pop("sequence", None), task)
     for section, table in raw.items():
         if section not in tables:
-            raise ScenarioError(f"{where}: unknown section [{section}]{_suggest(section, tables)}")
+            raise ScenarioError(f"{where}: unknown section [{shown(section)}]{_suggest(section, tables)}")
         if not isinstance(table, dict):
             raise ScenarioError(f"{where}: {section}: expected a [{section}] table, got {table!r}")
+    overridden = set()
+    for text in overrides:     # into the file's tables, checked above to be tables
+        section, key, value = parse_override(text)
+        if section not in tables:
+            raise ScenarioError(f"--set {text!r}: unknown section {section!r}{_suggest(section, tables)}")
+        raw.setdefault(section, {})[key] = value
+        overridden.add((section, key))
     built = {s: _build(cls, where, s, raw.get(s, {}), base, overridden) for s, cls in task.sections.items()}
     if sequence is not None:
         built["sequence"] = sequence

@@ -148,3 +148,105 @@ def test_a_two_sided_criterion_holds_only_within_its_tolerance():
     assert criterion.holds({"iterations_constant": 194}) and criterion.holds({"iterations_constant": 188})
     assert not criterion.holds({"iterations_constant": 195}) and not criterion.holds({"iterations_constant": 172})
     assert not criterion.holds({"iterations_constant": None})
+
+
+# Found by fuzzing the bundled scenarios and running their mutants (tests/test_fuzz.py); each test's
+# comment says what the input did before.
+def scenario_text(name: str) -> str:
+    """A bundled scenario's text, to change one line of."""
+    return (ROOT / "scenarios" / f"{name}.toml").read_text()
+
+
+def test_a_task_that_is_not_a_string_is_named(tmp_path):
+    message = error_of(write(tmp_path, 'task = ["centering"]\n'))   # was TypeError: unhashable type: 'list'
+    assert "task: expected one of 'alignment'" in message and "got ['centering']" in message
+
+
+def test_a_stage_error_that_is_not_a_string_is_named(tmp_path):
+    text = scenario_text("alignment_task").replace('error = "point_to_line"\npoint', 'error = {}\npoint', 1)
+    message = error_of(write(tmp_path, text))   # was TypeError: unhashable type: 'dict'
+    assert "sequence[0].error: expected one of 'point_to_point'" in message and "got {}" in message
+
+
+@pytest.mark.parametrize("before, after, fragment", [
+    ("[vision]", '[vision]\n"a\\nb" = 1', "unknown key vision.'a\\nb'"),
+    ("[vision]", '["a\\nb"]\n[vision]', "unknown section ['a\\nb']"),
+    ("[expect]", '[expect]\n"a\\nb" = "< 1"', "unknown metric expect.'a\\nb'"),
+    ('organ_mesh = "phantoms/liver.obj"', 'organ_mesh = "a\\nb.obj"', "file not found: 'a\\nb.obj' (looked for '"),
+])
+def test_names_with_a_newline_keep_the_message_on_one_line(tmp_path, before, after, fragment):
+    message = error_of(write(tmp_path, BASE.replace(before, after)))   # was two lines (error_of checks one)
+    assert fragment in message, message
+
+
+def test_a_stage_key_with_a_newline_keeps_the_message_on_one_line(tmp_path):
+    text = scenario_text("alignment_task").replace("done_px = 0.5\nhold = 5", 'done_px = 0.5\n"a\\nb" = 5', 1)
+    assert "sequence[0].'a\\nb': unknown key" in error_of(write(tmp_path, text))   # was two lines
+
+
+@pytest.mark.parametrize("before, after, fragment", [
+    ("fx = 280.0", f"fx = {10**400}", "camera.fx: expected a finite number > 0 and <= 1e+06, got 1000"),
+    ("q0 = [0.1,", f"q0 = [{10**400},", "robot.q0: expected a list of 4 finite numbers, got [1000"),
+    ("highlights = [[-0.012,", f"highlights = [[{10**400},",
+     "phantom.highlights: expected a list of [number, number, number] rows"),
+])
+def test_an_integer_too_large_for_a_float_is_not_finite(tmp_path, before, after, fragment):
+    message = error_of(write(tmp_path, BASE.replace(before, after)))   # was OverflowError
+    assert fragment in message, message[:200]
+
+
+def test_a_path_of_no_such_users_home_is_not_found(tmp_path):
+    message = error_of(write(tmp_path, BASE.replace('"phantoms/liver.obj"', '"~no-such-user/liver.obj"')))
+    assert "phantom.organ_mesh: file not found: '~no-such-user/liver.obj'" in message   # was RuntimeError
+
+
+@pytest.mark.parametrize("scenario, before, after, fragment", [
+    ("laparoscope_centering", "rate_hz = 50.0\nlatency_s", "rate_hz = 5e-324\nlatency_s",
+     "camera.rate_hz: expected a period that is a whole number of run.physics_dt_s (0.002 s), got inf s"),
+    ("laparoscope_centering", "latency_s = 0.02", "latency_s = 1e308",
+     "camera.latency_s: expected a period that is a whole number of run.physics_dt_s"),
+    ("berry_navigation", "latency_s = 0.04", "latency_s = 1e308",
+     "camera.latency_s: expected a whole number of camera periods"),
+    ("krupa_retrieval", "identify_time_s = 0.4", "identify_time_s = 1e308",
+     "controller.identify_time_s: expected a whole number of control periods"),
+])
+def test_an_infinite_count_of_steps_is_not_whole(tmp_path, scenario, before, after, fragment):
+    text = scenario_text(scenario)
+    assert before in text
+    message = error_of(write(tmp_path, text.replace(before, after, 1)))   # was OverflowError
+    assert fragment in message, message
+
+
+@pytest.mark.parametrize("rule", ["< nan", "<= inf", "nan +- 1", "1 +- inf", "== 1e400"])
+def test_a_criterion_on_a_number_that_is_not_finite_is_refused(rule):
+    message = error_of("laparoscope_centering", (f"expect.final_error_px='{rule}'",))   # was accepted
+    assert f"expect.final_error_px: expected a criterion like \"< 0.5\" or \"191 +- 3\", got '{rule}'" in message
+
+
+def test_an_override_into_a_value_that_is_not_a_table_names_the_file(tmp_path):
+    path = write(tmp_path, "camera = 3\n")
+    message = error_of(path, ("camera.fx=300",))   # was TypeError: 'int' object does not support item assignment
+    assert message == f"{path}: camera: expected a [camera] table, got 3"
+
+
+def test_an_endoscope_patch_whose_template_leaves_the_image_is_refused_at_load():
+    # was loaded, then the first frame failed: "vision.patch_px: the 24 px template around (79.5, 10.3) leaves ..."
+    message = error_of("endoscope_breathing", ("camera.cy=10.3",))
+    assert ("vision.patch_px (empty: camera.cx, camera.cy): expected a centre whose vision.template_px (24 px) "
+            "template lies inside the 160x120 image, got [79.5, 10.3]") in message
+    assert "vision.patch_px: expected a centre" in error_of("endoscope_breathing", ("vision.patch_px=[150, 60]",))
+
+
+@pytest.mark.parametrize("scenario, override, fragment", [
+    ("krupa_retrieval", "camera.eye_m=[1e308, 0, 0.18]",
+     "camera.target_m: expected a point at a finite distance from camera.eye_m [1e+308, 0.0, 0.18]"),
+    ("berry_navigation", "start.target_m=[0, -1e200, 0]", "start.target_m: expected a point at a finite distance"),
+])
+def test_a_camera_whose_view_distance_overflows_is_refused(scenario, override, fragment):
+    assert fragment in error_of(scenario, (override,))   # was loaded, then LinAlgError (singular) in look_at
+
+
+def test_a_focal_length_the_renderer_cannot_rasterise_is_refused():
+    # was loaded, then the first frame never finished rendering (PyBullet's tiny renderer, fx >= 1e9)
+    message = error_of("laparoscope_centering", ("camera.fx=1e9",))
+    assert "camera.fx: expected a finite number > 0 and <= 1e+06, got 1000000000.0" in message
