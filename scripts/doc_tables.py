@@ -48,6 +48,8 @@ MEANINGS = {
         "rate_hz": ("Hz", "frame rate"),
         "latency_s": ("s", "from exposure to delivery to vision"),
         "noise_std": ("grey levels", "Gaussian noise per pixel"),
+        "renderer": ("", "tiny: PyBullet's TinyRenderer; gl: OpenGL over EGL, the same image (docs/reference.md); "
+                         "auto: gl where an EGL context can be made, else tiny (said on stderr)"),
     },
     "FixedCamera": {
         "eye_m": ("m", "the held laparoscope's centre, world"),

@@ -43,6 +43,7 @@ from surgisim.linalg import homogeneous, rpy_matrix
 from surgisim.parts import find_class
 from surgisim.plants.fulcrum import FulcrumPlant
 from surgisim.scenario import Scenario
+from surgisim.world.gl_renderer import GLUnavailable
 from surgisim.world.lights import Flasher, Placed, add_bright_patch, add_patch, add_specular_highlight
 from surgisim.world.phantom import MovingOrgan, motion_from_section
 from surgisim.world.scene import Lighting, Scene
@@ -114,7 +115,11 @@ class Loop:
         c = sc.camera
         self.dt = dt
         self.n = 0
-        self.scene = Scene()
+        try:
+            self.scene = Scene(c.renderer)
+        except GLUnavailable as exc:
+            raise ScenarioError(f"{sc.source}: camera.renderer: expected a renderer this process can use, got "
+                                f"\"gl\" (no EGL context: {exc}); \"auto\" falls back to tiny") from None
         self.intrinsics = Intrinsics(c.fx, c.fy, c.cx, c.cy, c.width, c.height)
         self.projection = column_major(gl_projection(self.intrinsics, c.near_m, c.far_m))
         self.lighting = Lighting()

@@ -1,33 +1,6 @@
-"""A 3D point projected with K lands on the rendered blob's centroid."""
-import cv2
+"""A laser spot renders where K projects it; frames and commands keep their latency and delay.
+(The K projection against rendered discs, with both renderers: tests/test_gl_renderer.py.)"""
 import numpy as np
-
-from surgisim.camera.model import Intrinsics, column_major, gl_projection, gl_view
-from surgisim.linalg import homogeneous, rpy_matrix
-from surgisim.vision.spots import bright_blobs
-from surgisim.world.scene import Lighting, Scene
-
-
-def test_k_projection_matches_rendered_disc_centroid():
-    """Discs facing the camera anywhere in the image, off-centre principal point, oblique pose."""
-    intr = Intrinsics(fx=300.0, fy=290.0, cx=150.3, cy=126.8, width=320, height=240)
-    scene = Scene()
-    disc = scene.add_marker("disc", (0.0008,), (1, 1, 1, 1))
-    wMc = homogeneous(rpy_matrix([0.4, -0.3, 1.1]), [0.02, -0.01, 0.3])
-    backdrop = scene.add_marker("box", (1.0, 1.0, 0.001), (0.1, 0.1, 0.1, 1))
-    scene.set_pose(backdrop, wMc @ homogeneous(np.eye(3), [0, 0, 0.4]))
-    view, proj = column_major(gl_view(wMc)), column_major(gl_projection(intr, 0.005, 1.0))
-    rng = np.random.default_rng(0)
-    worst = 0.0
-    for _ in range(25):
-        Z = rng.uniform(0.04, 0.15)
-        cP = np.array([rng.uniform(-0.4, 0.4) * Z, rng.uniform(-0.3, 0.3) * Z, Z])
-        scene.set_pose(disc, wMc @ homogeneous(rpy_matrix([np.pi, 0, 0]), cP))  # disc normal toward the camera
-        img = scene.render(view, proj, intr.width, intr.height, -wMc[:3, 2], Lighting())
-        (blob,) = bright_blobs(cv2.cvtColor(img, cv2.COLOR_RGB2GRAY), 128)
-        worst = max(worst, np.linalg.norm(blob.uv - intr.project(cP)))
-    scene.close()
-    assert worst < 0.5, worst
 
 
 def test_laser_spot_in_the_scenario_renders_where_k_projects_it(make_sim):

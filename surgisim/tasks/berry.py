@@ -223,10 +223,7 @@ def place_object(scene: Scene, section, source: str) -> Ellipsoid:
 def add_object(scene: Scene, obj: Ellipsoid, rgb) -> int:
     """A visual-only body (ray casts pass through it) with the object's mesh, at its centre."""
     vertices, indices, normals = obj.mesh()
-    c = scene.client
-    visual = c.createVisualShape(pb.GEOM_MESH, vertices=vertices.tolist(), indices=indices,
-                                 normals=normals.tolist(), rgbaColor=[*rgb, 1.0])
-    return c.createMultiBody(0.0, -1, visual, obj.centre.tolist())
+    return scene.add_mesh(vertices, indices, normals, [*rgb, 1.0], obj.centre.tolist())
 
 
 # --- vision ----------------------------------------------------------------------------------

@@ -3,6 +3,8 @@
 Each Scene owns a DIRECT-mode BulletClient, so several simulations live side by side in one
 process. Bodies are posed kinematically (the robot's joints are reset from the simulated joint
 state every physics step); nothing here integrates dynamics. World frame w: metres, z up.
+A scene renders with PyBullet's TinyRenderer ("tiny") or with OpenGL ("gl", world/gl_renderer.py:
+the same image, drawn by Mesa over EGL); "auto" is gl where this process can make an EGL context.
 """
 from dataclasses import dataclass
 from pathlib import Path
@@ -11,6 +13,7 @@ import numpy as np
 import pinocchio as pin
 
 from surgisim.quiet import quiet_c_output
+from surgisim.world import gl_renderer
 
 with quiet_c_output():
     import pybullet as pb
@@ -19,7 +22,7 @@ with quiet_c_output():
 
 @dataclass(frozen=True)
 class Lighting:
-    """Scope-mounted light for the tiny renderer: coefficients of Phong shading, in [0, 1]."""
+    """Scope-mounted light (both renderers): coefficients of TinyRenderer's Phong shading, in [0, 1]."""
 
     ambient: float = 0.55
     diffuse: float = 0.45
@@ -35,11 +38,27 @@ def _quaternion(R: np.ndarray) -> list:
 class Scene:
     """One PyBullet world: load bodies, pose them, ray-cast, render."""
 
-    def __init__(self):
+    RENDERERS = ("auto", "gl", "tiny")
+
+    def __init__(self, renderer: str = "tiny"):
+        """renderer: "tiny", "gl" or "auto" (resolved once per process, gl_renderer.resolve);
+        "gl" where no EGL context can be made raises gl_renderer.GLUnavailable."""
+        if renderer not in self.RENDERERS:
+            raise ValueError(f"renderer: expected one of {', '.join(self.RENDERERS)}, got {renderer!r}")
+        self.renderer = gl_renderer.resolve(renderer)
+        if self.renderer == "gl":
+            gl_renderer.egl_context()          # no context: GLUnavailable before anything is made
         with quiet_c_output():
             self.client = BulletClient(connection_mode=pb.DIRECT)
+        # What the GL renderer cannot read back from PyBullet: the textures' files and the meshes
+        # made from vertices, by body.
+        self.textures: dict[int, Path] = {}
+        self.meshes: dict[int, gl_renderer.Geometry] = {}
+        self._gl = gl_renderer.GLRenderer(self.client, self.textures, self.meshes) if self.renderer == "gl" else None
 
     def close(self) -> None:
+        if self._gl is not None:
+            self._gl.release()
         self.client.disconnect()
 
     # --- bodies -----------------------------------------------------------------------------
@@ -74,6 +93,20 @@ class Scene:
             if tex < 0:
                 raise ValueError(f"could not load texture {texture}")
             c.changeVisualShape(body, -1, textureUniqueId=tex, rgbaColor=[1, 1, 1, 1])
+        self.textures[body] = Path(texture)
+        return body
+
+    def add_mesh(self, vertices: np.ndarray, indices: np.ndarray, normals: np.ndarray, rgba, position) -> int:
+        """A visual-only body (no collision: ray casts pass through it) made of a triangle mesh:
+        vertices and unit normals (n, 3) in the body's frame (m), triangles (m, 3) counter-clockwise
+        seen from the side they face; its base at position (world, m)."""
+        c = self.client
+        vertices, normals = np.asarray(vertices, dtype=float), np.asarray(normals, dtype=float)
+        indices = np.asarray(indices, dtype=int).reshape(-1, 3)
+        visual = c.createVisualShape(pb.GEOM_MESH, vertices=vertices.tolist(), indices=indices.reshape(-1).tolist(),
+                                     normals=normals.tolist(), rgbaColor=list(rgba))
+        body = c.createMultiBody(0.0, -1, visual, list(position))
+        self.meshes[body] = gl_renderer.Geometry(vertices, normals, np.full((len(vertices), 2), 0.5), indices)
         return body
 
     def add_marker(self, shape: str, size: tuple, rgba: tuple) -> int:
@@ -87,12 +120,10 @@ class Scene:
         if shape == "disc":
             a = np.linspace(0.0, 2 * np.pi, 48, endpoint=False)
             rim = np.column_stack([size[0] * np.cos(a), size[0] * np.sin(a), np.zeros_like(a)])
-            vertices = np.vstack([[0.0, 0.0, 0.0], rim]).tolist()
+            vertices = np.vstack([[0.0, 0.0, 0.0], rim])
             indices = [i for k in range(48) for i in (0, 1 + k, 1 + (k + 1) % 48)]
-            visual = c.createVisualShape(pb.GEOM_MESH, vertices=vertices, indices=indices,
-                                         normals=[[0.0, 0.0, 1.0]] * len(vertices), rgbaColor=rgba)
-        else:
-            visual = c.createVisualShape(pb.GEOM_BOX, halfExtents=[s / 2 for s in size], rgbaColor=rgba)
+            return self.add_mesh(vertices, indices, np.tile([0.0, 0.0, 1.0], (len(vertices), 1)), rgba, [0, 0, -10])
+        visual = c.createVisualShape(pb.GEOM_BOX, halfExtents=[s / 2 for s in size], rgbaColor=rgba)
         return c.createMultiBody(0.0, -1, visual, [0, 0, -10])
 
     def set_pose(self, body: int, wMb: np.ndarray) -> None:
@@ -129,7 +160,10 @@ class Scene:
 
     def render(self, view: list, projection: list, width: int, height: int,
                light_direction: np.ndarray, lighting: Lighting) -> np.ndarray:
-        """RGB image (height, width, 3) uint8 with the tiny (CPU) renderer."""
+        """RGB image (height, width, 3) uint8 with the scene's renderer: view and projection
+        column-major (camera/model.py), light_direction (world) towards the light."""
+        if self._gl is not None:
+            return self._gl.render(view, projection, width, height, light_direction, lighting)
         img = self.client.getCameraImage(
             width, height, viewMatrix=view, projectionMatrix=projection,
             renderer=pb.ER_TINY_RENDERER, flags=pb.ER_NO_SEGMENTATION_MASK, shadow=0,

@@ -1,0 +1,416 @@
+"""OpenGL rendering of a Scene's PyBullet world: the TinyRenderer's image, drawn by moderngl over EGL.
+
+What is drawn is what the PyBullet client holds: every body's visual shapes (getVisualShapeData:
+geometry, local frame, colour), posed at each render from getBasePositionAndOrientation and
+getLinkStates, with the textures the Scene loaded. Geometry goes to the GPU once per visual shape;
+a frame updates poses and colours only. The shading, rasterization and texture conventions are
+PyBullet 3.2.7's TinyRenderer's (bullet3 examples/TinyRenderer/TinyRenderer.cpp Shader, our_gl.cpp,
+model.cpp; examples/SharedMemory/plugins/tinyRendererPlugin/TinyRendererVisualShapeConverter.cpp),
+so that both renderers give the same image of the same scene up to rounding at triangle edges:
+  - colour c = floor(texel * rgba) per channel (the texel is white without a texture; texel
+    (floor(u W), floor(v H)) counted from the image's bottom row, nearest, u and v wrapped);
+  - pixel = min(floor(ambient c + (diffuse max(0, n . l) + specular s) c), 255), l the unit light
+    direction (world), n the interpolated, normalized world normal, s = max(r_z, 0)^2 with r the
+    reflection of l about n (world z: TinyRenderer's own convention); no shadows (shadow=0);
+  - back faces culled (counter-clockwise seen from the camera is the front), a fragment as near
+    as the one drawn replaces it (draw order: body ids, then links), white background;
+  - primitives tessellated as TinyRenderer does: a box as its six faces; a cylinder, capsule or
+    sphere as the convex hull of its support points in 42 directions (an icosahedron's 12 vertices
+    and 30 edge midpoints: Bullet's btShapeHull), the cylinder's 32-gon rims (and a capsule's
+    poles) pushed out by a 1 mm margin along each direction (a sphere's by its radius), with
+    vertex normals pointing from the shape's centre (TinyRendererVisualShapeConverter).
+Raster: TinyRenderer samples pixel (i, j) at integer raster coordinates, OpenGL at pixel centres
+(i + 1/2, j + 1/2), so the projection from camera/model.py is followed by a shift of one pixel's
+half in x and y (normalized device coordinates +1/W, +1/H): both renderers then put a point
+where K projects it (camera/model.py, tests/test_gl_renderer.py).
+
+One EGL context per process (egl_context), made with LP_NUM_THREADS=1: Mesa's llvmpipe then
+rasterizes on one thread, in a fixed order, and a scene renders bit-identically run after run.
+"""
+import itertools
+import math
+import os
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from surgisim.quiet import quiet_c_output
+
+with quiet_c_output():
+    import pybullet as pb
+
+# Bullet's margin around a convex hull shape (TinyRendererVisualShapeConverter: setMargin(0.001)), m.
+HULL_MARGIN = 0.001
+CYLINDER_STEPS = 32
+
+_VERTEX_SHADER = """
+#version 400
+uniform mat4 mvp;          // shifted projection * view * model
+uniform mat3 rotation;     // model -> world, for normals
+in vec3 in_position;
+in vec3 in_normal;
+in vec2 in_uv;
+out vec3 normal;
+out vec2 uv;
+void main() {
+    gl_Position = mvp * vec4(in_position, 1.0);
+    normal = rotation * in_normal;
+    uv = in_uv;
+}
+"""
+
+_FRAGMENT_SHADER = """
+#version 400
+uniform sampler2D tex;
+uniform bool textured;
+uniform ivec2 tex_size;
+uniform vec4 rgba;
+uniform vec3 light;        // unit, world
+uniform vec3 coefficients; // ambient, diffuse, specular
+in vec3 normal;
+in vec2 uv;
+out vec4 colour;
+void main() {
+    vec3 texel = vec3(255.0);
+    if (textured) {
+        ivec2 t = ivec2(fract(uv) * vec2(tex_size));
+        texel = round(texelFetch(tex, ivec2(t.x, tex_size.y - 1 - t.y), 0).rgb * 255.0);
+    }
+    precise vec3 c = floor(texel * rgba.rgb);
+    vec3 n = normalize(normal);
+    precise float diffuse = max(0.0, dot(n, light));
+    vec3 r = normalize(n * (dot(n, light) * 2.0) - light);
+    precise float specular = pow(max(r.z, 0.0), 2.0);
+    precise vec3 f = coefficients.x * c + (coefficients.y * diffuse + coefficients.z * specular) * c;
+    colour = vec4(min(floor(f), vec3(255.0)) / 255.0, 1.0);
+}
+"""
+
+
+class GLUnavailable(RuntimeError):
+    """No OpenGL context could be made in this process (moderngl missing, no EGL, no driver)."""
+
+
+_CONTEXT: dict = {}     # "context": the process's moderngl.Context, or "error": why there is none
+
+
+def egl_context():
+    """The process's one standalone EGL context (moderngl), made at the first call with
+    LP_NUM_THREADS=1 (llvmpipe's rasterizer threads); raises GLUnavailable with the reason."""
+    if not _CONTEXT:
+        os.environ["LP_NUM_THREADS"] = "1"
+        try:
+            import moderngl
+
+            context = moderngl.create_standalone_context(backend="egl")
+            program = context.program(vertex_shader=_VERTEX_SHADER, fragment_shader=_FRAGMENT_SHADER)
+            _CONTEXT.update(context=context, program=program)
+        # moderngl and glcontext raise plain Exceptions (a missing libEGL, no display, no config):
+        # any of them means no GL here, and its text says which.
+        except Exception as exc:
+            _CONTEXT["error"] = f"{type(exc).__name__}: {str(exc).strip().splitlines()[0] if str(exc).strip() else ''}"
+    if "error" in _CONTEXT:
+        raise GLUnavailable(_CONTEXT["error"])
+    return _CONTEXT["context"]
+
+
+_RESOLVED: dict = {}
+
+
+def resolve(renderer: str) -> str:
+    """"gl" or "tiny" for a [camera] renderer; "auto" is resolved once per process: gl when an EGL
+    context can be made, tiny otherwise, said in one line on stderr."""
+    if renderer != "auto":
+        return renderer
+    if "auto" not in _RESOLVED:
+        try:
+            context = egl_context()
+            _RESOLVED["auto"] = "gl"
+            print(f"surgisim: renderer gl ({context.info['GL_RENDERER']}, OpenGL {context.info['GL_VERSION']})",
+                  file=sys.stderr)
+        except GLUnavailable as exc:
+            _RESOLVED["auto"] = "tiny"
+            print(f"surgisim: renderer tiny (no EGL context: {exc})", file=sys.stderr)
+    return _RESOLVED["auto"]
+
+
+# --- geometry (vertices in the shape's own frame, metres) -------------------------------------------
+@dataclass(frozen=True)
+class Geometry:
+    """An indexed triangle mesh: positions (n, 3) m, unit normals (n, 3), uv (n, 2), triangles (m, 3)
+    counter-clockwise seen from outside."""
+
+    positions: np.ndarray
+    normals: np.ndarray
+    uv: np.ndarray
+    triangles: np.ndarray
+
+
+def read_obj(path: Path, scale) -> Geometry:
+    """A Wavefront OBJ's faces (v, v/vt, v//vn or v/vt/vn corners; polygons as fans), scaled per
+    axis. With vn, one vertex per distinct corner; without, each triangle's corners get its face
+    normal; without vt, uv = (0.5, 0.5) (as PyBullet's OBJ loader does)."""
+    v, vt, vn, corners = [], [], [], []
+    for line in Path(path).read_text().splitlines():
+        tag, _, rest = line.partition(" ")
+        if tag in ("v", "vn"):
+            (v if tag == "v" else vn).append([float(x) for x in rest.split()[:3]])
+        elif tag == "vt":
+            vt.append([float(x) for x in rest.split()[:2]])
+        elif tag == "f":
+            face = [tuple(int(p) - 1 if p else -1 for p in (token.split("/") + ["", ""])[:3]) for token in rest.split()]
+            corners += [c for k in range(1, len(face) - 1) for c in (face[0], face[k], face[k + 1])]
+    corners = np.array(corners)
+    has_uv, has_normals = bool(vt) and (corners[:, 1] >= 0).all(), bool(vn) and (corners[:, 2] >= 0).all()
+    if has_normals:
+        corners, triangles = np.unique(corners, axis=0, return_inverse=True)
+        normals = np.array(vn)[corners[:, 2]]
+    else:
+        p = np.array(v)[corners[:, 0]].reshape(-1, 3, 3)
+        normals = np.repeat(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), 3, axis=0)
+        triangles = np.arange(len(corners))
+    uv = np.array(vt)[corners[:, 1]] if has_uv else np.full((len(corners), 2), 0.5)
+    positions = np.array(v)[corners[:, 0]] * np.asarray(scale, dtype=float)
+    return Geometry(positions, _unit(normals), uv, np.asarray(triangles).reshape(-1, 3))
+
+
+def box(half_extents) -> Geometry:
+    """A box's six faces, four vertices each with the face's normal."""
+    h = np.asarray(half_extents, dtype=float)
+    positions, normals, triangles = [], [], []
+    for axis in range(3):
+        for sign in (1.0, -1.0):
+            n = np.zeros(3)
+            n[axis] = sign
+            b, c = np.eye(3)[(axis + 1) % 3], np.eye(3)[(axis + 2) % 3]
+            if sign < 0:
+                b, c = c, b                              # keep b x c = n: counter-clockwise outside
+            base = len(positions)
+            for sb, sc in ((-1, -1), (1, -1), (1, 1), (-1, 1)):
+                positions.append(h * (n + sb * b + sc * c))
+                normals.append(n)
+            triangles += [[base, base + 1, base + 2], [base, base + 2, base + 3]]
+    return Geometry(np.array(positions), np.array(normals), np.full((24, 2), 0.5), np.array(triangles))
+
+
+def hull_directions() -> np.ndarray:
+    """Bullet's 42 sample directions (btShapeHull): the 12 vertices of an icosahedron with poles on
+    z (rings at z = +-1/sqrt(5), the upper at azimuths 72 k degrees, the lower at 36 + 72 k) and
+    the normalized midpoints of its 30 edges."""
+    z, r = 1 / math.sqrt(5), 2 / math.sqrt(5)
+    ring = [(r * math.cos(math.radians(a)), r * math.sin(math.radians(a))) for a in range(0, 360, 72)]
+    lower = [(r * math.cos(math.radians(a)), r * math.sin(math.radians(a))) for a in range(36, 360, 72)]
+    vertices = np.array([[0, 0, -1.0], *[[x, y, -z] for x, y in lower], *[[x, y, z] for x, y in ring], [0, 0, 1.0]])
+    edges = [(i, j) for i in range(12) for j in range(i + 1, 12) if vertices[i] @ vertices[j] > 0.4]
+    midpoints = np.array([vertices[i] + vertices[j] for i, j in edges])
+    return np.vstack([vertices, _unit(midpoints)])
+
+
+def convex_hull(points: np.ndarray) -> np.ndarray:
+    """Triangles (counter-clockwise seen from outside) of the convex hull of a few points: every
+    triple with all points on its inner side (coplanar points give overlapping triangles)."""
+    i, j, k = np.array(list(itertools.combinations(range(len(points)), 3))).T
+    normals = np.cross(points[j] - points[i], points[k] - points[i])
+    length = np.linalg.norm(normals, axis=1)
+    keep = length > 1e-15
+    i, j, k, normals = i[keep], j[keep], k[keep], normals[keep] / length[keep, None]
+    side = np.einsum("tc,tpc->tp", normals, points[None, :, :] - points[i][:, None, :])
+    eps = 1e-12
+    outward = (side <= eps).all(axis=1)
+    inward = (side >= -eps).all(axis=1)
+    return np.vstack([np.column_stack([i, j, k])[outward], np.column_stack([i, k, j])[inward & ~outward]])
+
+
+def support_hull(points: np.ndarray, margin: float) -> Geometry:
+    """TinyRenderer's mesh of a convex shape: the hull of its support points in the 42 directions
+    d (the first of the points farthest along d, pushed out by margin along d), vertex normals
+    from the centre (btShapeHull; TinyRendererVisualShapeConverter)."""
+    d = hull_directions()
+    support = points[np.argmax(d @ points.T, axis=1)] + margin * d
+    support = np.unique(support, axis=0)
+    return Geometry(support, _unit(support), np.full((len(support), 2), 0.5), convex_hull(support))
+
+
+def cylinder(length: float, radius: float, capsule: bool = False) -> Geometry:
+    """A cylinder along z (a capsule: with its poles), as TinyRenderer tessellates it."""
+    theta = 2 * np.pi * np.arange(CYLINDER_STEPS) / CYLINDER_STEPS
+    rim = np.column_stack([radius * np.sin(theta), radius * np.cos(theta)])
+    points = np.stack([np.column_stack([rim, np.full(CYLINDER_STEPS, z)]) for z in (length / 2, -length / 2)], axis=1)
+    points = points.reshape(-1, 3)                    # top and bottom vertex of each step, as Bullet orders them
+    if capsule:
+        points = np.vstack([points, [[0, 0, length / 2 + radius], [0, 0, -length / 2 - radius]]])
+    return support_hull(points, HULL_MARGIN)
+
+
+def sphere(radius: float) -> Geometry:
+    """A sphere as TinyRenderer tessellates it: the hull of 42 points on it."""
+    return support_hull(np.zeros((1, 3)), radius)
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    norm = np.linalg.norm(v, axis=-1, keepdims=True)
+    return np.where(norm > 0, v / np.where(norm > 0, norm, 1.0), [1.0, 0.0, 0.0])
+
+
+def _pose(position, quaternion) -> np.ndarray:
+    M = np.eye(4)
+    M[:3, :3] = np.array(pb.getMatrixFromQuaternion(quaternion)).reshape(3, 3)
+    M[:3, 3] = position
+    return M
+
+
+@dataclass
+class _Draw:
+    """One visual shape on the GPU: its body and link, local frame (link -> shape), buffers."""
+
+    body: int
+    link: int
+    shape_index: int
+    local: np.ndarray
+    vao: object
+    buffers: tuple
+    texture: object       # moderngl.Texture or None
+
+
+class GLRenderer:
+    """Draws one PyBullet client's bodies into an offscreen framebuffer of the process's context.
+
+    textures: {body: texture file} of the textured meshes (PyBullet does not return texture file
+    names); meshes: {body: Geometry} of the meshes made from vertices (no file either).
+    """
+
+    def __init__(self, client, textures: dict, meshes: dict):
+        self.client, self.textures, self.meshes = client, textures, meshes
+        self.context = egl_context()
+        self.program = _CONTEXT["program"]
+        self.draws: list[_Draw] = []
+        self.bodies: list[tuple] = []      # (body id, base link frame from its inertial frame, joints)
+        self.framebuffers: dict = {}
+        self.gpu_textures: dict = {}
+
+    def release(self) -> None:
+        """Free the GPU objects of this scene (the context stays for the process)."""
+        for draw in self.draws:
+            draw.vao.release()
+            for buffer in draw.buffers:
+                buffer.release()
+        for texture in self.gpu_textures.values():
+            texture.release()
+        for fbo in self.framebuffers.values():
+            for attachment in (*fbo.color_attachments, fbo.depth_attachment):
+                attachment.release()
+            fbo.release()
+        self.draws, self.bodies, self.framebuffers, self.gpu_textures = [], [], {}, {}
+
+    # --- what the client holds --------------------------------------------------------------------
+    def _sync_bodies(self) -> None:
+        """Upload the bodies created since the last frame (geometry once per visual shape)."""
+        c = self.client
+        for i in range(len(self.bodies), c.getNumBodies()):
+            body = c.getBodyUniqueId(i)
+            for index, shape in enumerate(c.getVisualShapeData(body)):
+                vao, buffers = self._upload(self._geometry(body, shape))
+                self.draws.append(_Draw(body, shape[1], index, _pose(shape[5], shape[6]), vao, buffers,
+                                        self._texture(body)))
+            inertial = c.getDynamicsInfo(body, -1)
+            # the base's link frame from its inertial frame (what getBasePositionAndOrientation gives)
+            self.bodies.append((body, np.linalg.inv(_pose(inertial[3], inertial[4])), c.getNumJoints(body)))
+
+    def _geometry(self, body: int, shape) -> Geometry:
+        kind, dims, file = shape[2], shape[3], shape[4].decode()
+        if kind == pb.GEOM_MESH:
+            if body in self.meshes:
+                return self.meshes[body]
+            if not file:
+                raise ValueError(f"body {body}: a mesh made from vertices outside Scene.add_mesh, which GL cannot see")
+            return read_obj(Path(file), dims)
+        if kind == pb.GEOM_BOX:
+            return box(np.asarray(dims) / 2)
+        if kind in (pb.GEOM_CYLINDER, pb.GEOM_CAPSULE):
+            return cylinder(dims[0], dims[1], capsule=kind == pb.GEOM_CAPSULE)
+        if kind == pb.GEOM_SPHERE:
+            return sphere(dims[0])
+        raise ValueError(f"body {body}: visual geometry type {kind} is not drawn by the GL renderer")
+
+    def _upload(self, g: Geometry):
+        ctx = self.context
+        data = np.hstack([g.positions, g.normals, g.uv]).astype("f4")
+        vbo = ctx.buffer(data.tobytes())
+        ibo = ctx.buffer(g.triangles.astype("i4").tobytes())
+        vao = ctx.vertex_array(self.program, [(vbo, "3f 3f 2f", "in_position", "in_normal", "in_uv")], ibo)
+        return vao, (vbo, ibo)
+
+    def _texture(self, body: int):
+        path = self.textures.get(body)
+        if path is None:
+            return None
+        if path not in self.gpu_textures:
+            rgb = cv2.cvtColor(cv2.imread(str(path)), cv2.COLOR_BGR2RGB)
+            texture = self.context.texture((rgb.shape[1], rgb.shape[0]), 3, np.ascontiguousarray(rgb).tobytes(),
+                                           alignment=1)
+            texture.filter = (self.context.NEAREST, self.context.NEAREST)
+            self.gpu_textures[path] = texture
+        return self.gpu_textures[path]
+
+    def _link_poses(self, body: int, base_from_inertial: np.ndarray, joints: int) -> dict:
+        """World pose (4x4) of each link frame of a body, the base (-1) included."""
+        c = self.client
+        poses = {-1: _pose(*c.getBasePositionAndOrientation(body)) @ base_from_inertial}
+        if joints:
+            for link, state in enumerate(c.getLinkStates(body, list(range(joints)), computeForwardKinematics=True)):
+                poses[link] = _pose(state[4], state[5])
+        return poses
+
+    # --- a frame ----------------------------------------------------------------------------------
+    def _framebuffer(self, width: int, height: int):
+        if (width, height) not in self.framebuffers:
+            ctx = self.context
+            self.framebuffers[width, height] = ctx.framebuffer(ctx.renderbuffer((width, height), 4),
+                                                               ctx.depth_renderbuffer((width, height)))
+        return self.framebuffers[width, height]
+
+    def render(self, view: list, projection: list, width: int, height: int,
+               light_direction: np.ndarray, lighting) -> np.ndarray:
+        """RGB image (height, width, 3) uint8: view and projection as getCameraImage takes them
+        (column-major 4x4), light_direction (world) towards the light, lighting's coefficients."""
+        import moderngl
+
+        self._sync_bodies()
+        ctx = self.context
+        fbo = self._framebuffer(width, height)
+        fbo.use()
+        ctx.viewport = (0, 0, width, height)
+        ctx.enable(moderngl.DEPTH_TEST | moderngl.CULL_FACE)
+        ctx.depth_func = "<="
+        ctx.front_face = "ccw"
+        fbo.clear(1.0, 1.0, 1.0, 1.0, depth=1.0)
+        shift = np.eye(4)
+        shift[0, 3], shift[1, 3] = 1.0 / width, 1.0 / height   # pixel centres (module docstring)
+        PV = shift @ np.asarray(projection, dtype=float).reshape(4, 4).T @ np.asarray(view, dtype=float).reshape(4, 4).T
+        light = np.asarray(light_direction, dtype=float)
+        prog = self.program
+        prog["light"].value = tuple(light / np.linalg.norm(light))
+        prog["coefficients"].value = (lighting.ambient, lighting.diffuse, lighting.specular)
+        poses, colours = {}, {}
+        for body, base_from_inertial, joints in self.bodies:
+            poses[body] = self._link_poses(body, base_from_inertial, joints)
+            colours[body] = [shape[7] for shape in self.client.getVisualShapeData(body)]
+        for draw in self.draws:
+            rgba = colours[draw.body][draw.shape_index]
+            if rgba[3] == 0:                                     # TinyRenderer skips invisible shapes
+                continue
+            model = poses[draw.body][draw.link] @ draw.local
+            prog["mvp"].write((PV @ model).T.astype("f4").tobytes())
+            prog["rotation"].write(model[:3, :3].T.astype("f4").tobytes())
+            prog["rgba"].value = tuple(rgba)
+            prog["textured"].value = draw.texture is not None
+            if draw.texture is not None:
+                draw.texture.use(0)
+                prog["tex"].value = 0
+                prog["tex_size"].value = draw.texture.size
+            draw.vao.render(moderngl.TRIANGLES)
+        data = fbo.read(components=3, alignment=1)
+        return np.frombuffer(data, dtype=np.uint8).reshape(height, width, 3)[::-1].copy()

@@ -1,0 +1,155 @@
+"""The two renderers (world/scene.py, world/gl_renderer.py): a 3D point projected with K lands on
+the rendered disc's centroid with both, near the image borders too; the GL image of a scenario's
+scene is TinyRenderer's up to a few pixels at triangle edges, primitives included; GL renders and
+runs are bit-identical run after run; auto falls back to tiny where no EGL context can be made,
+an explicit gl there is a one-line error. The GL tests skip, saying why, without an EGL context."""
+import math
+
+import cv2
+import numpy as np
+import pytest
+
+from surgisim.camera.model import Intrinsics, column_major, gl_projection, gl_view
+from surgisim.linalg import homogeneous, rpy_matrix
+from surgisim.scenario import load
+from surgisim.tasks import make_simulation
+from surgisim.vision.spots import bright_blobs
+from surgisim.world import gl_renderer
+from surgisim.world.scene import Lighting, Scene, pb
+
+
+def renderer_or_skip(renderer: str) -> str:
+    """The renderer, or skip the test where it is gl and this process has no EGL context."""
+    if renderer == "gl":
+        try:
+            gl_renderer.egl_context()
+        except gl_renderer.GLUnavailable as exc:
+            pytest.skip(f"no EGL context in this process: {exc}")
+    return renderer
+
+
+def frame_args(sim) -> tuple:
+    """Scene.render's arguments for the simulation's camera now (its lights prepared)."""
+    wMc = sim.camera_pose()
+    sim.prepare_exposure(wMc)
+    c = sim.intrinsics
+    return column_major(gl_view(wMc)), sim.projection, c.width, c.height, -wMc[:3, 2], sim.lighting
+
+
+@pytest.mark.parametrize("renderer", ["tiny", "gl"])
+def test_k_projection_matches_rendered_disc_centroid(renderer):
+    """Discs facing the camera (their image is a circle about their centre's projection) at
+    random depths, 12 px from each border and its corners, at the centre and anywhere; an
+    off-centre principal point and an oblique camera. (A GL raster half a pixel off, sampling at
+    pixel corners, would miss by 0.7 px.)"""
+    intr = Intrinsics(fx=300.0, fy=290.0, cx=150.3, cy=126.8, width=320, height=240)
+    scene = Scene(renderer_or_skip(renderer))
+    disc = scene.add_marker("disc", (0.0015,), (1, 1, 1, 1))
+    wMc = homogeneous(rpy_matrix([0.4, -0.3, 1.1]), [0.02, -0.01, 0.3])
+    backdrop = scene.add_marker("box", (1.0, 1.0, 0.001), (0.1, 0.1, 0.1, 1))
+    scene.set_pose(backdrop, wMc @ homogeneous(np.eye(3), [0, 0, 0.4]))
+    view, proj = column_major(gl_view(wMc)), column_major(gl_projection(intr, 0.005, 1.0))
+    rng = np.random.default_rng(0)
+    grid = [(u, v) for u in (12.0, 160.0, 307.0) for v in (12.0, 120.0, 227.0)]
+    targets = [(u + rng.uniform(-0.5, 0.5), v + rng.uniform(-0.5, 0.5)) for u, v in grid]
+    targets += list(zip(rng.uniform(12, 307, 16), rng.uniform(12, 227, 16)))
+    errors = []
+    for u, v in targets:
+        Z = rng.uniform(0.05, 0.12)
+        cP = np.array([(u - intr.cx) / intr.fx * Z, (v - intr.cy) / intr.fy * Z, Z])
+        scene.set_pose(disc, wMc @ homogeneous(rpy_matrix([np.pi, 0, 0]), cP))  # disc normal toward the camera
+        img = scene.render(view, proj, intr.width, intr.height, -wMc[:3, 2], Lighting())
+        (blob,) = bright_blobs(cv2.cvtColor(img, cv2.COLOR_RGB2GRAY), 128)
+        errors.append(np.linalg.norm(blob.uv - intr.project(cP)))
+    scene.close()
+    assert max(errors[:9]) < 0.25 and max(errors) < 0.25, errors   # measured: 0.14 at the borders, 0.16 in all
+
+
+@pytest.mark.parametrize("name", ["laparoscope_centering", "krupa_retrieval"])
+def test_gl_image_is_tiny_renderers_up_to_edge_pixels(name, make_sim):
+    """The scenario's first frame (organ, cavity, discs; krupa: the instrument's shaft, a
+    cylinder, and the highlight, a box) from both renderers. Measured: mean absolute difference
+    per channel 1.3e-5 (centering) and 5.6e-4 (krupa) grey levels; pixels more than 2 levels
+    apart: none (centering), 0.004% (krupa: 5 at the shaft's and the discs' edges)."""
+    renderer_or_skip("gl")
+    sim = make_sim(name, "camera.noise_std=0")
+    args = frame_args(sim)
+    tiny = sim.scene.render(*args)
+    gl = gl_renderer.GLRenderer(sim.scene.client, sim.scene.textures, sim.scene.meshes)
+    image = gl.render(*args)
+    gl.release()
+    difference = np.abs(tiny.astype(int) - image.astype(int))
+    assert difference.reshape(-1, 3).mean(axis=0).max() < 0.005
+    assert (difference.max(axis=2) > 2).mean() < 1e-3
+
+
+def test_primitives_are_tessellated_as_tinyrenderer_does():
+    """A box, a cylinder, a capsule and a sphere in front of the camera, seen obliquely: the
+    pixels where the renderers differ by more than 2 grey levels (measured: none of the 7,923
+    the shapes cover) against the pixels the shapes cover."""
+    renderer_or_skip("gl")
+    scene = Scene("tiny")
+    c = scene.client
+    shapes = [c.createVisualShape(pb.GEOM_BOX, halfExtents=[0.004, 0.006, 0.003], rgbaColor=[0.9, 0.3, 0.2, 1]),
+              c.createVisualShape(pb.GEOM_CYLINDER, radius=0.004, length=0.02, rgbaColor=[0.3, 0.8, 0.3, 1]),
+              c.createVisualShape(pb.GEOM_CAPSULE, radius=0.003, length=0.012, rgbaColor=[0.3, 0.4, 0.9, 1]),
+              c.createVisualShape(pb.GEOM_SPHERE, radius=0.005, rgbaColor=[0.8, 0.8, 0.2, 1])]
+    for shape, x, rpy in zip(shapes, (-0.03, -0.01, 0.01, 0.03), ([0.3, 0.5, 0.2], [1.2, 0.3, 0.0], [0.4, 1.0, 0.3],
+                                                                   [0.0, 0.0, 0.0])):
+        c.createMultiBody(0.0, -1, shape, [x, 0.0, 0.0], pb.getQuaternionFromEuler(rpy))
+    intr = Intrinsics(fx=400.0, fy=400.0, cx=159.5, cy=119.5, width=320, height=240)
+    wMc = homogeneous(rpy_matrix([math.pi - 0.3, 0.0, 0.0]), [0.0, 0.03, 0.1])
+    args = (column_major(gl_view(wMc)), column_major(gl_projection(intr, 0.005, 1.0)), 320, 240, -wMc[:3, 2],
+            Lighting())
+    tiny = scene.render(*args)
+    gl = gl_renderer.GLRenderer(c, scene.textures, scene.meshes)
+    image = gl.render(*args)
+    gl.release()
+    scene.close()
+    covered = (tiny != 255).any(axis=2) | (image != 255).any(axis=2)
+    differ = (np.abs(tiny.astype(int) - image.astype(int)) > 2).any(axis=2)
+    assert covered.sum() > 2000                      # the four shapes are in view
+    assert differ.sum() <= 0.005 * covered.sum(), (differ.sum(), covered.sum())
+
+
+def test_gl_renders_and_runs_are_bit_identical(make_sim):
+    """The same frame rendered twice, with another pose rendered in between; two short runs of
+    one seed (sensor noise on): the same metrics, wall time aside."""
+    renderer_or_skip("gl")
+    sim = make_sim("laparoscope_centering", 'camera.renderer="gl"')
+    args = frame_args(sim)
+    first = sim.render(sim.camera_pose())
+    sim.render(sim.camera_pose() @ homogeneous(rpy_matrix([0.1, 0.0, 0.0]), [0.0, 0.0, 0.01]))
+    assert np.array_equal(first, sim.render(sim.camera_pose()))
+    assert np.array_equal(first, sim.scene.render(*args))
+    runs = []
+    for _ in range(2):
+        run = make_sim("laparoscope_centering", 'camera.renderer="gl"').run(0.6)
+        runs.append({k: v for k, v in run.items() if k not in ("wall_time_s", "realtime_factor")})
+    assert runs[0] == runs[1]
+    assert runs[0]["frames"] > 20 and runs[0]["initial_error_px"] > 80
+
+
+def test_auto_falls_back_to_tiny_without_egl_and_gl_is_a_one_line_error(monkeypatch, capsys):
+    """As on a machine without libEGL: the process's context attempt recorded as failed."""
+    monkeypatch.setattr(gl_renderer, "_CONTEXT", {"error": "OSError: libEGL.so.1: cannot open shared object file"})
+    monkeypatch.setattr(gl_renderer, "_RESOLVED", {})
+    scene = Scene("auto")
+    assert scene.renderer == "tiny"
+    scene.close()
+    assert capsys.readouterr().err == ("surgisim: renderer tiny (no EGL context: OSError: libEGL.so.1: cannot open "
+                                       "shared object file)\n")
+    assert Scene("auto").renderer == "tiny" and capsys.readouterr().err == ""    # said once per process
+    message = load_error_of_gl()
+    assert "camera.renderer" in message and "libEGL.so.1" in message
+
+
+def load_error_of_gl() -> str:
+    """The one-line error of making the centering simulation with renderer = "gl"."""
+    from surgisim.errors import ScenarioError
+
+    with pytest.raises(ScenarioError) as info:
+        make_simulation(load("laparoscope_centering", ('camera.renderer="gl"',)))
+    message = str(info.value)
+    assert "\n" not in message and "laparoscope_centering.toml" in message
+    return message
