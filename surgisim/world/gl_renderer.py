@@ -111,7 +111,8 @@ def egl_context():
         # moderngl and glcontext raise plain Exceptions (a missing libEGL, no display, no config):
         # any of them means no GL here, and its text says which.
         except Exception as exc:
-            _CONTEXT["error"] = f"{type(exc).__name__}: {str(exc).strip().splitlines()[0] if str(exc).strip() else ''}"
+            text = str(exc).strip()
+            _CONTEXT["error"] = f"{type(exc).__name__}: {text.splitlines()[0]}" if text else type(exc).__name__
     if "error" in _CONTEXT:
         raise GLUnavailable(_CONTEXT["error"])
     return _CONTEXT["context"]
@@ -376,14 +377,12 @@ class GLRenderer:
                light_direction: np.ndarray, lighting) -> np.ndarray:
         """RGB image (height, width, 3) uint8: view and projection as getCameraImage takes them
         (column-major 4x4), light_direction (world) towards the light, lighting's coefficients."""
-        import moderngl
-
         self._sync_bodies()
         ctx = self.context
         fbo = self._framebuffer(width, height)
         fbo.use()
         ctx.viewport = (0, 0, width, height)
-        ctx.enable(moderngl.DEPTH_TEST | moderngl.CULL_FACE)
+        ctx.enable(ctx.DEPTH_TEST | ctx.CULL_FACE)
         ctx.depth_func = "<="
         ctx.front_face = "ccw"
         fbo.clear(1.0, 1.0, 1.0, 1.0, depth=1.0)
@@ -411,6 +410,6 @@ class GLRenderer:
                 draw.texture.use(0)
                 prog["tex"].value = 0
                 prog["tex_size"].value = draw.texture.size
-            draw.vao.render(moderngl.TRIANGLES)
+            draw.vao.render()                                    # triangles
         data = fbo.read(components=3, alignment=1)
         return np.frombuffer(data, dtype=np.uint8).reshape(height, width, 3)[::-1].copy()
