@@ -1,9 +1,11 @@
-"""Benchmark: the loop's cost per camera frame against rendering alone, same scene and poses.
+"""Benchmark: the loop's cost per camera frame against rendering alone, same scene and poses, with
+each renderer ([camera] renderer: tiny, PyBullet's TinyRenderer; gl, OpenGL over EGL).
 
 render_only_ms_per_frame renders the frames the loop exposed (same resolution, same camera
 poses, replayed from the run's history) and nothing else; loop_ms_per_frame is the whole
 loop (physics, rendering, noise, vision, control) without recording. overhead_ratio = loop /
-render-only: rendering is the floor, the goal is <= 1.25.
+render-only: rendering is the floor, the goal is <= 1.25. gl_speedup = tiny's render-only
+time / gl's. gl is left out, with the reason, where this process cannot make an EGL context.
 """
 import json
 import os
@@ -15,11 +17,28 @@ import numpy as np
 
 from surgisim import scenario as scenario_mod
 from surgisim.tasks import make_simulation
+from surgisim.world.gl_renderer import GLUnavailable, egl_context
 
 
-def benchmark(name: str, duration: float | None = None) -> dict:
-    """Loop and render-alone cost of one scenario (its own duration unless given, seconds)."""
+def benchmark(name: str, duration: float | None = None, renderers: tuple = ("tiny", "gl")) -> dict:
+    """Loop and render-alone cost of one scenario (its own duration unless given, seconds) with
+    each renderer, one after the other in this process."""
     sc = scenario_mod.load(name)
+    row = {"scenario": name, "resolution": f"{sc.camera.width}x{sc.camera.height}"}
+    for renderer in renderers:
+        if renderer == "gl":
+            try:
+                egl_context()
+            except GLUnavailable as exc:
+                row["gl"] = {"skipped": f"no EGL context: {exc}"}
+                continue
+        row[renderer] = _measure(scenario_mod.load(name, (f'camera.renderer="{renderer}"',)), duration)
+    if "render_only_ms_per_frame" in row.get("gl", {}) and "tiny" in row:
+        row["gl_speedup"] = round(row["tiny"]["render_only_ms_per_frame"] / row["gl"]["render_only_ms_per_frame"], 2)
+    return row
+
+
+def _measure(sc, duration: float | None) -> dict:
     sim = make_simulation(sc)
     metrics = sim.run(duration)
     frames = metrics["frames"]
@@ -30,8 +49,6 @@ def benchmark(name: str, duration: float | None = None) -> dict:
     render_ms = 1e3 * (time.perf_counter() - start) / len(sim.history.wMc)
     sim.close()
     return {
-        "scenario": name,
-        "resolution": f"{sc.camera.width}x{sc.camera.height}",
         "frames": frames,
         "render_only_ms_per_frame": round(render_ms, 3),
         "loop_ms_per_frame": round(loop_ms, 3),
@@ -42,7 +59,7 @@ def benchmark(name: str, duration: float | None = None) -> dict:
 
 def write_results(results: list, path: Path) -> None:
     machine = {"cpu": _cpu_model(), "cpus": _cpus(), "arch": platform.machine(),
-               "python": platform.python_version(), "numpy": np.__version__}
+               "python": platform.python_version(), "numpy": np.__version__, "gl": _gl_renderer()}
     path.write_text(json.dumps({"machine": machine, "results": results}, indent=2) + "\n")
 
 
@@ -57,3 +74,12 @@ def _cpu_model() -> str:
             if line.startswith("model name"):
                 return line.split(":", 1)[1].strip()
     return platform.processor() or platform.machine()
+
+
+def _gl_renderer() -> str:
+    """The OpenGL renderer and version the gl rows ran on (Mesa's llvmpipe on a CPU machine)."""
+    try:
+        info = egl_context().info
+    except GLUnavailable as exc:
+        return f"none ({exc})"
+    return f"{info['GL_RENDERER']}, OpenGL {info['GL_VERSION']}, LP_NUM_THREADS={os.environ.get('LP_NUM_THREADS')}"

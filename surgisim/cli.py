@@ -4,7 +4,7 @@
   surgisim run NAME|PATH [--set section.key=value]... [--record PATH | --no-record]
                [--metrics PATH] [--seed N] [--duration S]
   surgisim snapshot NAME|PATH [--at S] [--output PATH] [--set section.key=value]... [--seed N]
-  surgisim bench [NAME...] [--output bench-results.json]
+  surgisim bench [NAME...] [--output bench-results.json] [--duration S]
   surgisim sweep NAME|PATH --out DIR [--seeds A:B] [--grid section.key=V1,V2,...]... [--set ...]...
                [--duration S] [--workers N] [--report METRIC...] [--resume] [--ray [ADDRESS]] [--progress]
 
@@ -307,7 +307,7 @@ def cmd_snapshot(args) -> int:
 def cmd_bench(args) -> int:
     from surgisim.bench import benchmark, write_results
 
-    results = [benchmark(name) for name in args.scenarios]
+    results = [benchmark(name, args.duration) for name in args.scenarios]
     write_results(results, Path(args.output))
     for r in results:
         print(json.dumps(r))
@@ -378,6 +378,7 @@ def main(argv=None) -> int:
     bench = sub.add_parser("bench", help="real-time factor and loop overhead over rendering")
     bench.add_argument("scenarios", nargs="*", default=["laparoscope_centering"])
     bench.add_argument("--output", default="bench-results.json")
+    bench.add_argument("--duration", type=float, metavar="S", help="simulated seconds per run (default: the scenario's)")
     bench.set_defaults(func=cmd_bench)
     sw = sub.add_parser("sweep", help="a scenario over a grid of overrides and seeds, in parallel: a table and a summary")
     sw.add_argument("scenario", help="a scenario name (scenarios/NAME.toml) or a path to a .toml file")

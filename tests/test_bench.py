@@ -1,4 +1,4 @@
-"""make bench's output: every key, one entry per scenario (no timing thresholds here)."""
+"""make bench's output: every key, one entry per scenario with both renderers (no timing thresholds here)."""
 import json
 
 from surgisim.bench import benchmark, write_results
@@ -10,6 +10,10 @@ def test_bench_writes_every_key(tmp_path):
     written = json.loads((tmp_path / "bench.json").read_text())
     entry = written["results"][0]
     assert entry["scenario"] == "laparoscope_centering"
-    for key in ("render_only_ms_per_frame", "loop_ms_per_frame", "overhead_ratio", "realtime_factor"):
-        assert entry[key] > 0
-    assert written["machine"]["cpus"] >= 1
+    renderers = ["tiny"] + (["gl"] if "skipped" not in entry["gl"] else [])
+    for renderer in renderers:
+        for key in ("render_only_ms_per_frame", "loop_ms_per_frame", "overhead_ratio", "realtime_factor"):
+            assert entry[renderer][key] > 0
+    assert ("gl_speedup" in entry) == ("gl" in renderers)
+    assert len({entry[renderer]["frames"] for renderer in renderers}) == 1   # the same run with either
+    assert written["machine"]["cpus"] >= 1 and written["machine"]["gl"]
