@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 
-.PHONY: demo test bench robustness clean
+.PHONY: demo test bench long-run robustness clean
 
 $(STAMP): pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
@@ -19,6 +19,10 @@ test: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/surgisim bench laparoscope_centering krupa_retrieval uncalibrated_reach alignment_task berry_navigation breathing_laparoscope endoscope_breathing heart_tracking --output bench-results.json
+
+# Memory over 10 simulated minutes of centering and 5 of the endoscope (BENCHMARKS.md, "Long runs").
+long-run: $(STAMP)
+	$(BIN)/python scripts/long_run.py
 
 # Long acceptance runs over seeds and conditions with surgisim sweep (ROBUSTNESS.md): hours on a
 # 2-core machine. make robustness STUDIES="endoscope" ARGS="--seeds 0:2 --duration 5" for less.
