@@ -144,7 +144,7 @@ def test_runs_that_raise_or_die_are_rows_with_their_error(tmp_path):
     done = surgisim("sweep", "laparoscope_centering", "--grid", f"controller.law={laws}", "--duration", "0.1",
                     "--workers", "2", "--out", "out", cwd=tmp_path)
     assert done.returncode == 1, done.stderr
-    assert "2 of 3 run(s) ended in an error" in done.stderr
+    assert "2 of 3 run(s) ended in an error" in done.stderr, (tmp_path / "out" / "results.csv").read_text()
     with (tmp_path / "out" / "results.csv").open(newline="") as f:
         rows = {r["controller.law"]: r for r in csv.DictReader(f)}
     assert rows["'surgisim.control.ibvs:PointIBVS'"]["status"] == "failed"
