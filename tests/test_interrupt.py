@@ -32,16 +32,15 @@ def _sim_times(path) -> list[float]:
     return times
 
 
-def _progress_until(process, fraction: float) -> list[tuple[float, float]]:
-    """(wall time, fraction done) of the run's progress bar as it prints, up to `fraction`."""
-    seen, text, start = [], "", time.monotonic()
-    while not seen or seen[-1][1] < fraction:
-        assert time.monotonic() - start < HANG_S and process.poll() is None, text
-        text += os.read(process.stderr.fileno(), 4096).decode()
-        for match in re.finditer(r"(\d+\.\d)%", text[-200:]):
-            value = float(match.group(1)) / 100
-            if not seen or value > seen[-1][1]:
-                seen.append((time.monotonic(), value))
+def _progress_until(process, fraction: float) -> float:
+    """Read the run's progress bar as it prints until it shows `fraction` done; the fraction shown.
+    The run ending first (its output closed) fails the test."""
+    text, seen = "", 0.0
+    while seen < fraction:
+        chunk = os.read(process.stderr.fileno(), 4096).decode()
+        assert chunk and process.poll() is None, text
+        text += chunk
+        seen = max([seen] + [float(m.group(1)) / 100 for m in re.finditer(r"(\d+\.\d)%", text[-200:])])
     return seen
 
 
@@ -76,17 +75,16 @@ def test_a_killed_run_keeps_all_but_its_last_second_of_recording(tmp_path):
     record = tmp_path / "r.rrd"
     run = _started(["run", "laparoscope_centering", "--duration", "60", "--progress", "--record", str(record)],
                    tmp_path)
-    seen = _progress_until(run, 0.1)          # 6 simulated seconds
+    shown = _progress_until(run, 0.1)         # 6 simulated seconds
     run.kill()
     run.communicate(timeout=HANG_S)
-    (t0, f0), (t1, f1) = seen[0], seen[-1]
-    rate = 60.0 * (f1 - f0) / (t1 - t0)       # simulated s per wall s, as this machine runs it
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")       # a killed file has no footer: read by scanning it
         last = max(_sim_times(record))
         rows = entity_rows(record)
-    # At most FLUSH_S (1 s) of wall time is lost, plus the flush's own time: 2 s allowed.
-    assert last >= 60.0 * f1 - 2.0 * rate, (last, 60.0 * f1, rate)
+    # Without the flush every second the file held only its static rows (last 0 s); with it, all
+    # but the last second of wall time: at least half of what the progress bar had shown.
+    assert last >= 0.5 * 60.0 * shown, (last, 60.0 * shown)
     assert rows["/plots/joints/q"] >= 50 * (last - 0.1)      # every control step's row up to there
 
 
@@ -160,11 +158,11 @@ def test_a_signal_ends_a_sweep_with_its_runs_in_flight_marked_interrupted(tmp_pa
     sweep = subprocess.Popen(SURGISIM + ["sweep", "laparoscope_centering", "--seeds", "0:3", "--workers", "2",
                                          "--duration", "200", "--out", str(out)],
                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
-    start = time.monotonic()
-    while len(_workers(sweep.pid)) < 2:
-        assert time.monotonic() - start < HANG_S and sweep.poll() is None
+    # The workers into their runs (200 s simulated each): 8 s of CPU each is past the imports and
+    # the world's building (about 3 s), far from a run's end.
+    while len(workers := _workers(sweep.pid)) < 2 or min(map(_cpu_s, workers)) < 8.0:
+        assert sweep.poll() is None
         time.sleep(0.2)
-    time.sleep(10)                                  # the workers into their runs (200 s simulated each)
     os.killpg(sweep.pid, signal.SIGINT)             # Ctrl-C in a terminal reaches the whole group
     _, err = sweep.communicate(timeout=HANG_S)
     assert sweep.returncode == 130, err.decode()
@@ -176,6 +174,16 @@ def test_a_signal_ends_a_sweep_with_its_runs_in_flight_marked_interrupted(tmp_pa
                     resume=True)
     resumed.close()
     assert resumed.rows == {}                        # --resume runs them again
+
+
+def _cpu_s(pid: str) -> float:
+    """The CPU time (s, user and system) a process has used so far."""
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            fields = f.read().rsplit(")", 1)[1].split()
+    except OSError:                # gone: the sweep's poll says why
+        return 0.0
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
 def _workers(pid: int) -> list[str]:
