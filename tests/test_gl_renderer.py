@@ -1,11 +1,13 @@
 """The two renderers (world/scene.py, world/gl_renderer.py): a 3D point projected with K lands on
 the rendered disc's centroid with both, near the image borders too; the GL image of a scenario's
-scene is TinyRenderer's up to a few pixels at triangle edges, primitives included; GL renders and
-runs are bit-identical run after run; auto falls back to tiny where no EGL context can be made,
+scene is TinyRenderer's up to a few pixels at triangle edges, primitives included (with and
+without a specular term); GL leaves out the shapes wholly outside the view, which changes no pixel;
+GL renders and runs are bit-identical run after run; auto falls back to tiny where no EGL context can be made,
 an explicit gl there is a one-line error. The GL tests skip, saying why, without an EGL context."""
 import math
 
 import cv2
+import moderngl
 import numpy as np
 import pytest
 
@@ -83,10 +85,13 @@ def test_gl_image_is_tiny_renderers_up_to_edge_pixels(name, make_sim):
     assert (difference.max(axis=2) > 2).mean() < 1e-3
 
 
-def test_primitives_are_tessellated_as_tinyrenderer_does():
-    """A box, a cylinder, a capsule and a sphere in front of the camera, seen obliquely: the
-    pixels where the renderers differ by more than 2 grey levels (measured: none of the 7,923
-    the shapes cover) against the pixels the shapes cover."""
+@pytest.mark.parametrize("lighting", [Lighting(), Lighting(0.5, 0.3, 0.4)], ids=["no specular", "specular"])
+def test_primitives_are_tessellated_as_tinyrenderer_does(lighting):
+    """A box, a cylinder, a capsule and a sphere in front of the camera, seen obliquely, lit as
+    every scenario is (no specular term: GL's shader without it) and with one: the pixels where
+    the renderers differ by more than 2 grey levels (measured: none of the 7,923 the shapes
+    cover, either way; with the term, which changes 3,389 of them, one pixel differs at all)
+    against the pixels the shapes cover."""
     renderer_or_skip("gl")
     scene = Scene("tiny")
     c = scene.client
@@ -100,7 +105,7 @@ def test_primitives_are_tessellated_as_tinyrenderer_does():
     intr = Intrinsics(fx=400.0, fy=400.0, cx=159.5, cy=119.5, width=320, height=240)
     wMc = homogeneous(rpy_matrix([math.pi - 0.3, 0.0, 0.0]), [0.0, 0.03, 0.1])
     args = (column_major(gl_view(wMc)), column_major(gl_projection(intr, 0.005, 1.0)), 320, 240, -wMc[:3, 2],
-            Lighting())
+            lighting)
     tiny = scene.render(*args)
     gl = gl_renderer.GLRenderer(c, scene.textures, scene.meshes)
     image = gl.render(*args)
@@ -110,6 +115,36 @@ def test_primitives_are_tessellated_as_tinyrenderer_does():
     differ = (np.abs(tiny.astype(int) - image.astype(int)) > 2).any(axis=2)
     assert covered.sum() > 2000                      # the four shapes are in view
     assert differ.sum() <= 0.005 * covered.sum(), (differ.sum(), covered.sum())
+
+
+def test_shapes_outside_the_view_are_left_out_and_the_image_is_unchanged(monkeypatch):
+    """Boxes in view, across the left border, 2 mm beyond the right border, behind the camera and
+    hidden 10 m away (as markers are): the three wholly outside are not drawn, and the image is
+    the one drawn with every shape (culling off)."""
+    renderer_or_skip("gl")
+    intr = Intrinsics(fx=300.0, fy=300.0, cx=159.5, cy=119.5, width=320, height=240)
+    scene = Scene("gl")
+    half = 0.005                                          # m, the boxes' half side; 0.1 m away: 15 px
+    edge = 0.1 * 160 / 300                                # the image's half width at 0.1 m
+    for x, y, z in ((0.0, 0.0, 0.1), (-edge, 0.0, 0.1), (edge + 0.002 + half * math.sqrt(3), 0.0, 0.1),
+                    (0.0, 0.0, -0.05), (0.0, 0.0, -10.0)):
+        box = scene.add_marker("box", (2 * half, 2 * half, 2 * half), (0.8, 0.4, 0.2, 1))
+        scene.set_pose(box, homogeneous(rpy_matrix([0.3, 0.4, 0.5]), [x, y, z]))
+    wMc = homogeneous(np.eye(3), [0.0, 0.0, 0.0])          # looking along world z
+    args = (column_major(gl_view(wMc)), column_major(gl_projection(intr, 0.005, 1.0)), 320, 240, -wMc[:3, 2],
+            Lighting())
+    culled = scene.render(*args)
+    calls = []
+    original = moderngl.VertexArray.render
+    monkeypatch.setattr(moderngl.VertexArray, "render", lambda self, *a, **k: (calls.append(1), original(self, *a, **k)))
+    assert np.array_equal(scene.render(*args), culled)
+    assert len(calls) == 2                                # in view and across the border
+    monkeypatch.setattr(gl_renderer, "frustum_planes", lambda PV: np.zeros((0, 4)))   # culling off
+    calls.clear()
+    assert np.array_equal(scene.render(*args), culled)
+    assert len(calls) == 5
+    assert (culled != 255).any(axis=2)[:, :8].any() and (culled != 255).any(axis=2)[:, -8:].sum() == 0
+    scene.close()
 
 
 def test_gl_renders_and_runs_are_bit_identical(make_sim):

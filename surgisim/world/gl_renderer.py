@@ -24,9 +24,12 @@ Raster: TinyRenderer samples pixel (i, j) at integer raster coordinates, OpenGL 
 half in x and y (normalized device coordinates +1/W, +1/H): both renderers then put a point
 where K projects it (camera/model.py, tests/test_gl_renderer.py).
 
-One EGL context per process (egl_context), made with LP_NUM_THREADS=1: Mesa's llvmpipe then
-rasterizes on one thread, in a fixed order, and a scene renders bit-identically run after run.
+One EGL context per process (egl_context), made with LP_NUM_THREADS=0: Mesa's llvmpipe then
+rasterizes in the calling thread, in a fixed order, and a scene renders bit-identically run after
+run (with a rasterizer thread, each frame is handed to it and waited for: on a loaded 2-core
+machine that wait cost as much as the small frames' drawing, BENCHMARKS.md).
 """
+import functools
 import itertools
 import math
 import os
@@ -62,8 +65,10 @@ void main() {
 }
 """
 
+# Compiled twice (SPECULAR 0 and 1): without a specular term (every scenario's Lighting) the shader
+# skips computing it, and f is the same to the bit (ambient c + (diffuse + 0) c), about 7% less
+# time per frame on llvmpipe.
 _FRAGMENT_SHADER = """
-#version 400
 uniform sampler2D tex;
 uniform bool textured;
 uniform ivec2 tex_size;
@@ -82,9 +87,13 @@ void main() {
     precise vec3 c = floor(texel * rgba.rgb);
     vec3 n = normalize(normal);
     precise float diffuse = max(0.0, dot(n, light));
+#if SPECULAR
     vec3 r = normalize(n * (dot(n, light) * 2.0) - light);
     precise float specular = pow(max(r.z, 0.0), 2.0);
     precise vec3 f = coefficients.x * c + (coefficients.y * diffuse + coefficients.z * specular) * c;
+#else
+    precise vec3 f = coefficients.x * c + (coefficients.y * diffuse) * c;
+#endif
     colour = vec4(min(floor(f), vec3(255.0)) / 255.0, 1.0);
 }
 """
@@ -99,15 +108,21 @@ _CONTEXT: dict = {}     # "context": the process's moderngl.Context, or "error":
 
 def egl_context():
     """The process's one standalone EGL context (moderngl), made at the first call with
-    LP_NUM_THREADS=1 (llvmpipe's rasterizer threads); raises GLUnavailable with the reason."""
+    LP_NUM_THREADS=0 (llvmpipe rasterizes in the calling thread); raises GLUnavailable with the
+    reason."""
     if not _CONTEXT:
-        os.environ["LP_NUM_THREADS"] = "1"
+        os.environ["LP_NUM_THREADS"] = "0"
         try:
             import moderngl
 
             context = moderngl.create_standalone_context(backend="egl")
-            program = context.program(vertex_shader=_VERTEX_SHADER, fragment_shader=_FRAGMENT_SHADER)
-            _CONTEXT.update(context=context, program=program)
+            programs = {specular: context.program(vertex_shader=_VERTEX_SHADER,
+                                                  fragment_shader=f"#version 400\n#define SPECULAR {int(specular)}\n"
+                                                                  + _FRAGMENT_SHADER)
+                        for specular in (False, True)}
+            for program in programs.values():
+                program["tex"].value = 0                  # the texture unit every textured draw uses
+            _CONTEXT.update(context=context, programs=programs)
         # moderngl and glcontext raise plain Exceptions (a missing libEGL, no display, no config):
         # any of them means no GL here, and its text says which.
         except Exception as exc:
@@ -263,17 +278,58 @@ def _pose(position, quaternion) -> np.ndarray:
     return M
 
 
+def bounding_sphere(positions: np.ndarray) -> tuple[np.ndarray, float]:
+    """A sphere holding every vertex: the centre of their bounding box (homogeneous, the shape's
+    frame) and the largest distance to it (m)."""
+    centre = (positions.min(axis=0) + positions.max(axis=0)) / 2
+    return np.append(centre, 1.0), float(np.linalg.norm(positions - centre, axis=1).max())
+
+
+_PLANE_ROWS = [0, 0, 1, 1, 2, 2]
+_PLANE_SIGNS = np.array([[1.0], [-1.0], [1.0], [-1.0], [1.0], [-1.0]])
+
+
+def frustum_planes(PV: np.ndarray) -> np.ndarray:
+    """The six planes (6, 4) bounding what a projection x view matrix PV keeps (-w <= x, y, z <= w
+    in clip space), in world coordinates, each scaled so that plane . (X, 1) is X's signed
+    distance (m), positive inside."""
+    planes = PV[3] + _PLANE_SIGNS * PV[_PLANE_ROWS]
+    return planes / np.sqrt((planes[:, :3] ** 2).sum(axis=1))[:, None]
+
+
+# A shape is left out of a frame where its bounding sphere lies more than this beyond a frustum
+# plane (m): room for the rounding of the test here (doubles) against the GPU's clipping (floats).
+CULL_MARGIN = 1e-6
+
+
 @dataclass
 class _Draw:
-    """One visual shape on the GPU: its body and link, local frame (link -> shape), buffers."""
+    """One visual shape on the GPU: its body and index among the body's visual shapes, the row of
+    its link's pose in the frame's pose array, its local frame (link -> shape), its bounding
+    sphere (centre homogeneous, shape frame; radius m), buffers and texture."""
 
     body: int
-    link: int
     shape_index: int
+    slot: int
     local: np.ndarray
-    vao: object
+    centre: np.ndarray
+    radius: float
+    vaos: dict           # {the lighting has a specular term: moderngl.VertexArray of that program}
     buffers: tuple
     texture: object       # moderngl.Texture or None
+
+
+@dataclass
+class _Body:
+    """A body with visual shapes: whether its base has some (their pose's row in the frame's
+    pose array comes first), its links that have some (the rows after, in this order), the base's
+    link frame from its inertial frame (None: the same)."""
+
+    body: int
+    base: bool
+    links: list
+    base_from_inertial: np.ndarray | None
+    base_slot: int
 
 
 class GLRenderer:
@@ -281,44 +337,86 @@ class GLRenderer:
 
     textures: {body: texture file} of the textured meshes (PyBullet does not return texture file
     names); meshes: {body: Geometry} of the meshes made from vertices (no file either).
+
+    A frame reads each drawn body's base pose and its drawn links' states (one call each), and
+    its visual shapes' colours only where one of its shapes is in view; a shape whose bounding
+    sphere lies outside the view frustum (a marker hidden 10 m away, the endoscope's own links
+    behind its camera) is left out, which leaves the image as it is (GL clips it whole).
     """
 
     def __init__(self, client, textures: dict, meshes: dict):
         self.client, self.textures, self.meshes = client, textures, meshes
         self.context = egl_context()
-        self.program = _CONTEXT["program"]
+        # {the lighting has a specular term: (program, {name: its uniform})}
+        self.programs = {specular: (program, {name: program[name] for name in (
+            "mvp", "rotation", "rgba", "textured", "tex_size", "light", "coefficients")})
+            for specular, program in _CONTEXT["programs"].items()}
+        # PyBullet's functions bound to this client (BulletClient looks each call up anew).
+        cid = client._client
+        self._num_bodies = functools.partial(pb.getNumBodies, physicsClientId=cid)
+        self._base_pose = functools.partial(pb.getBasePositionAndOrientation, physicsClientId=cid)
+        self._link_states = functools.partial(pb.getLinkStates, computeForwardKinematics=True, physicsClientId=cid)
+        self._shape_data = functools.partial(pb.getVisualShapeData, physicsClientId=cid)
         self.draws: list[_Draw] = []
-        self.bodies: list[tuple] = []      # (body id, base link frame from its inertial frame, joints)
-        self.framebuffers: dict = {}
+        self.bodies: list[_Body] = []
+        self.seen_bodies = 0               # bodies of the client looked at so far
+        self.poses = np.zeros((0, 4, 4))  # a frame's world pose of each drawn link frame (rows: slots)
+        self.locals = self.centres = self.reach = self.slots = None   # the draws', stacked
+        self.shifted_projections: dict = {}   # (width, height, projection): shift @ projection
+        self.framebuffers: dict = {}       # (width, height): (framebuffer, its RGBA read-back buffer)
         self.gpu_textures: dict = {}
 
     def release(self) -> None:
         """Free the GPU objects of this scene (the context stays for the process)."""
         for draw in self.draws:
-            draw.vao.release()
+            for vao in draw.vaos.values():
+                vao.release()
             for buffer in draw.buffers:
                 buffer.release()
         for texture in self.gpu_textures.values():
             texture.release()
-        for fbo in self.framebuffers.values():
+        for fbo, _ in self.framebuffers.values():
             for attachment in (*fbo.color_attachments, fbo.depth_attachment):
                 attachment.release()
             fbo.release()
         self.draws, self.bodies, self.framebuffers, self.gpu_textures = [], [], {}, {}
+        self.seen_bodies, self.poses = 0, np.zeros((0, 4, 4))
 
     # --- what the client holds --------------------------------------------------------------------
     def _sync_bodies(self) -> None:
         """Upload the bodies created since the last frame (geometry once per visual shape)."""
         c = self.client
-        for i in range(len(self.bodies), c.getNumBodies()):
+        count = self._num_bodies()
+        if count == self.seen_bodies:
+            return
+        slots = len(self.poses)
+        for i in range(self.seen_bodies, count):
             body = c.getBodyUniqueId(i)
-            for index, shape in enumerate(c.getVisualShapeData(body)):
-                vao, buffers = self._upload(self._geometry(body, shape))
-                self.draws.append(_Draw(body, shape[1], index, _pose(shape[5], shape[6]), vao, buffers,
-                                        self._texture(body)))
+            shapes = c.getVisualShapeData(body)
+            if not shapes:
+                continue
             inertial = c.getDynamicsInfo(body, -1)
             # the base's link frame from its inertial frame (what getBasePositionAndOrientation gives)
-            self.bodies.append((body, np.linalg.inv(_pose(inertial[3], inertial[4])), c.getNumJoints(body)))
+            base_from_inertial = np.linalg.inv(_pose(inertial[3], inertial[4]))
+            links = sorted({shape[1] for shape in shapes})
+            base = links[0] == -1
+            entry = _Body(body, base, links[base:],
+                          None if np.array_equal(base_from_inertial, np.eye(4)) else base_from_inertial, slots)
+            slot = {link: slots + k for k, link in enumerate(links)}
+            slots += len(links)
+            for index, shape in enumerate(shapes):
+                geometry = self._geometry(body, shape)
+                vaos, buffers = self._upload(geometry)
+                self.draws.append(_Draw(body, index, slot[shape[1]], _pose(shape[5], shape[6]),
+                                        *bounding_sphere(geometry.positions), vaos, buffers, self._texture(body)))
+            self.bodies.append(entry)
+        self.seen_bodies = count
+        self.poses = np.zeros((slots, 4, 4))
+        self.poses[:, 3, 3] = 1.0
+        self.locals = np.array([d.local for d in self.draws]).reshape(-1, 4, 4)
+        self.centres = np.array([d.centre for d in self.draws]).reshape(-1, 4, 1)
+        self.reach = -(np.array([d.radius for d in self.draws]).reshape(-1, 1) + CULL_MARGIN)
+        self.slots = np.array([d.slot for d in self.draws], dtype=int)
 
     def _geometry(self, body: int, shape) -> Geometry:
         kind, dims, file = shape[2], shape[3], shape[4].decode()
@@ -341,8 +439,9 @@ class GLRenderer:
         data = np.hstack([g.positions, g.normals, g.uv]).astype("f4")
         vbo = ctx.buffer(data.tobytes())
         ibo = ctx.buffer(g.triangles.astype("i4").tobytes())
-        vao = ctx.vertex_array(self.program, [(vbo, "3f 3f 2f", "in_position", "in_normal", "in_uv")], ibo)
-        return vao, (vbo, ibo)
+        vaos = {specular: ctx.vertex_array(program, [(vbo, "3f 3f 2f", "in_position", "in_normal", "in_uv")], ibo)
+                for specular, (program, _) in self.programs.items()}
+        return vaos, (vbo, ibo)
 
     def _texture(self, body: int):
         path = self.textures.get(body)
@@ -356,22 +455,44 @@ class GLRenderer:
             self.gpu_textures[path] = texture
         return self.gpu_textures[path]
 
-    def _link_poses(self, body: int, base_from_inertial: np.ndarray, joints: int) -> dict:
-        """World pose (4x4) of each link frame of a body, the base (-1) included."""
-        c = self.client
-        poses = {-1: _pose(*c.getBasePositionAndOrientation(body)) @ base_from_inertial}
-        if joints:
-            for link, state in enumerate(c.getLinkStates(body, list(range(joints)), computeForwardKinematics=True)):
-                poses[link] = _pose(state[4], state[5])
+    def _read_poses(self) -> np.ndarray:
+        """self.poses filled: the world pose (4x4) of every drawn link frame, bases included, read
+        with one call per base and one per body's links."""
+        positions, rotations = [], []
+        for entry in self.bodies:
+            if entry.base:
+                position, quaternion = self._base_pose(entry.body)
+                positions.append(position)
+                rotations.append(pb.getMatrixFromQuaternion(quaternion))
+            if entry.links:
+                for state in self._link_states(entry.body, entry.links):
+                    positions.append(state[4])
+                    rotations.append(pb.getMatrixFromQuaternion(state[5]))
+        poses = self.poses
+        poses[:, :3, :3] = np.reshape(rotations, (-1, 3, 3))
+        poses[:, :3, 3] = positions
+        for entry in self.bodies:
+            if entry.base and entry.base_from_inertial is not None:
+                poses[entry.base_slot] = poses[entry.base_slot] @ entry.base_from_inertial
         return poses
 
     # --- a frame ----------------------------------------------------------------------------------
     def _framebuffer(self, width: int, height: int):
         if (width, height) not in self.framebuffers:
             ctx = self.context
-            self.framebuffers[width, height] = ctx.framebuffer(ctx.renderbuffer((width, height), 4),
-                                                               ctx.depth_renderbuffer((width, height)))
+            fbo = ctx.framebuffer(ctx.renderbuffer((width, height), 4), ctx.depth_renderbuffer((width, height)))
+            self.framebuffers[width, height] = fbo, np.empty((height, width, 4), dtype=np.uint8)
         return self.framebuffers[width, height]
+
+    def _shifted_projection(self, projection: list, width: int, height: int) -> np.ndarray:
+        """The projection (column-major, as getCameraImage takes it) followed by the shift of half
+        a pixel to pixel centres (module docstring), made once per projection and frame size."""
+        key = (width, height, tuple(projection))
+        if key not in self.shifted_projections:
+            shift = np.eye(4)
+            shift[0, 3], shift[1, 3] = 1.0 / width, 1.0 / height
+            self.shifted_projections[key] = shift @ np.asarray(projection, dtype=float).reshape(4, 4).T
+        return self.shifted_projections[key]
 
     def render(self, view: list, projection: list, width: int, height: int,
                light_direction: np.ndarray, lighting) -> np.ndarray:
@@ -379,37 +500,55 @@ class GLRenderer:
         (column-major 4x4), light_direction (world) towards the light, lighting's coefficients."""
         self._sync_bodies()
         ctx = self.context
-        fbo = self._framebuffer(width, height)
+        fbo, readback = self._framebuffer(width, height)
         fbo.use()
         ctx.viewport = (0, 0, width, height)
         ctx.enable(ctx.DEPTH_TEST | ctx.CULL_FACE)
         ctx.depth_func = "<="
         ctx.front_face = "ccw"
         fbo.clear(1.0, 1.0, 1.0, 1.0, depth=1.0)
-        shift = np.eye(4)
-        shift[0, 3], shift[1, 3] = 1.0 / width, 1.0 / height   # pixel centres (module docstring)
-        PV = shift @ np.asarray(projection, dtype=float).reshape(4, 4).T @ np.asarray(view, dtype=float).reshape(4, 4).T
+        PV = self._shifted_projection(projection, width, height) @ np.reshape(view, (4, 4)).T
+        specular = lighting.specular != 0
+        u = self.programs[specular][1]
         light = np.asarray(light_direction, dtype=float)
-        prog = self.program
-        prog["light"].value = tuple(light / np.linalg.norm(light))
-        prog["coefficients"].value = (lighting.ambient, lighting.diffuse, lighting.specular)
-        poses, colours = {}, {}
-        for body, base_from_inertial, joints in self.bodies:
-            poses[body] = self._link_poses(body, base_from_inertial, joints)
-            colours[body] = [shape[7] for shape in self.client.getVisualShapeData(body)]
-        for draw in self.draws:
-            rgba = colours[draw.body][draw.shape_index]
-            if rgba[3] == 0:                                     # TinyRenderer skips invisible shapes
+        u["light"].value = tuple(light / np.linalg.norm(light))
+        u["coefficients"].value = (lighting.ambient, lighting.diffuse, lighting.specular)
+        if self.draws:
+            models = self._read_poses()[self.slots] @ self.locals               # world <- shape, per draw
+            distances = (models @ self.centres)[:, :, 0] @ frustum_planes(PV).T
+            in_view = np.flatnonzero((distances > self.reach).all(axis=1))
+            self._draw(in_view, models[in_view], PV, specular)
+        # RGBA as the framebuffer holds it, a copy (RGB makes Mesa convert: 106 us against 12 at
+        # 160x120), then rows top first and RGB by OpenCV, into a new array (a numpy copy of the
+        # RGB channels: 8x slower).
+        fbo.read_into(readback, (0, 0, width, height), components=4, alignment=1)
+        return cv2.cvtColor(readback[::-1], cv2.COLOR_RGBA2RGB)
+
+    def _draw(self, in_view: np.ndarray, models: np.ndarray, PV: np.ndarray, specular: bool) -> None:
+        """Draw the shapes in view (indices into self.draws, in order), their models world <- shape,
+        with the program with or without the specular term; uniforms are set where they change
+        from the draw before (all of them at a frame's first)."""
+        u = self.programs[specular][1]
+        mvp = np.ascontiguousarray((PV @ models).transpose(0, 2, 1), dtype="f4")
+        rotation = np.ascontiguousarray(models[:, :3, :3].transpose(0, 2, 1), dtype="f4")
+        colours = {}
+        rgba = texture = textured = None
+        for k, i in enumerate(in_view):
+            draw = self.draws[i]
+            if draw.body not in colours:
+                colours[draw.body] = self._shape_data(draw.body)
+            draw_rgba = colours[draw.body][draw.shape_index][7]
+            if draw_rgba[3] == 0:                                # TinyRenderer skips invisible shapes
                 continue
-            model = poses[draw.body][draw.link] @ draw.local
-            prog["mvp"].write((PV @ model).T.astype("f4").tobytes())
-            prog["rotation"].write(model[:3, :3].T.astype("f4").tobytes())
-            prog["rgba"].value = tuple(rgba)
-            prog["textured"].value = draw.texture is not None
-            if draw.texture is not None:
-                draw.texture.use(0)
-                prog["tex"].value = 0
-                prog["tex_size"].value = draw.texture.size
-            draw.vao.render()                                    # triangles
-        data = fbo.read(components=3, alignment=1)
-        return np.frombuffer(data, dtype=np.uint8).reshape(height, width, 3)[::-1].copy()
+            u["mvp"].write(mvp[k])
+            u["rotation"].write(rotation[k])
+            if draw_rgba != rgba:
+                u["rgba"].value = rgba = draw_rgba
+            if (draw.texture is not None) is not textured:
+                textured = draw.texture is not None
+                u["textured"].value = textured
+            if draw.texture is not None and draw.texture is not texture:
+                texture = draw.texture
+                texture.use(0)
+                u["tex_size"].value = texture.size
+            draw.vaos[specular].render()                         # triangles
