@@ -10,7 +10,7 @@ SETTLE_PX = 1.0
 
 #: Every run reports these.
 COMMON = ("fulcrum_error_max_m", "features_lost_frames", "rejected_commands", "frames", "sim_time_s",
-          "wall_time_s", "realtime_factor")
+          "wall_time_s", "realtime_factor", "renderer")
 
 
 def rms(x: np.ndarray) -> float:

@@ -371,6 +371,7 @@ class Loop:
                   "rejected_commands": self.rejected_commands, "frames": len(self.history.frame_t),
                   "sim_time_s": sim_time, "wall_time_s": wall_time_s,
                   "realtime_factor": sim_time / wall_time_s if wall_time_s > 0 else None,
+                  "renderer": self.scene.renderer,
                   "blind_holds": self.blind_holds, **(self.faults.metrics() if self.faults is not None else {})}
         names = self.scenario.metrics
         out = {k: v for k, v in common.items() if k in names}   # those the task reports

@@ -14,7 +14,8 @@ import pytest
 from surgisim.camera.model import Intrinsics, column_major, gl_projection, gl_view
 from surgisim.linalg import homogeneous, rpy_matrix
 from surgisim.scenario import load
-from surgisim.tasks import make_simulation
+from surgisim.runner import Loop
+from surgisim.tasks import TASKS, make_simulation
 from surgisim.vision.spots import bright_blobs
 from surgisim.world import gl_renderer
 from surgisim.world.scene import Lighting, Scene, pb
@@ -162,7 +163,17 @@ def test_gl_renders_and_runs_are_bit_identical(make_sim):
         run = make_sim("laparoscope_centering", 'camera.renderer="gl"').run(0.6)
         runs.append({k: v for k, v in run.items() if k not in ("wall_time_s", "realtime_factor")})
     assert runs[0] == runs[1]
-    assert runs[0]["frames"] > 20 and runs[0]["initial_error_px"] > 80
+    assert runs[0]["frames"] > 20 and runs[0]["initial_error_px"] > 80 and runs[0]["renderer"] == "gl"
+
+
+def test_every_rendered_task_reports_the_renderer_it_used(make_sim):
+    """The metric renderer: declared by the eight tasks that render (Loop's) and by no other; a run
+    with the default reports tiny (auto's choice: the fallback test below)."""
+    rendered = [name for name, task in TASKS.items() if issubclass(task.simulation, Loop)]
+    assert len(rendered) == 8
+    assert all("renderer" in TASKS[name].metrics for name in rendered)
+    assert not any("renderer" in task.metrics for name, task in TASKS.items() if name not in rendered)
+    assert make_sim("laparoscope_centering").run(0.04)["renderer"] == "tiny"
 
 
 def test_auto_falls_back_to_tiny_without_egl_and_gl_is_a_one_line_error(monkeypatch, capsys):
@@ -175,6 +186,9 @@ def test_auto_falls_back_to_tiny_without_egl_and_gl_is_a_one_line_error(monkeypa
     assert capsys.readouterr().err == ("surgisim: renderer tiny (no EGL context: OSError: libEGL.so.1: cannot open "
                                        "shared object file)\n")
     assert Scene("auto").renderer == "tiny" and capsys.readouterr().err == ""    # said once per process
+    sim = make_simulation(load("laparoscope_centering", ('camera.renderer="auto"',)))
+    assert sim.run(0.04)["renderer"] == "tiny"
+    sim.close()
     message = load_error_of_gl()
     assert "camera.renderer" in message and "libEGL.so.1" in message
 

@@ -73,12 +73,12 @@ def test_a_sweep_row_has_the_metrics_of_the_matching_run(centering):
         row = rows[gain, seed]
         assert same_metrics(row, metrics) == {}
         assert row["status"] == "failed" and "final_error_px < 0.5" in row["failed"] and row["error"] == ""
-        assert row["wall_s"] > 0
+        assert row["wall_s"] > 0 and row["renderer"] == metrics["renderer"] == "tiny"   # a string metric
     import pyarrow.parquet as pq
 
     parquet = pq.read_table(out / "results.parquet").to_pylist()
-    assert sorted((r["controller.gain"], r["seed"], r["final_error_px"]) for r in parquet) == \
-        sorted((float(g), s, m["final_error_px"]) for (g, s), m in single.items())
+    assert sorted((r["controller.gain"], r["seed"], r["final_error_px"], r["renderer"]) for r in parquet) == \
+        sorted((float(g), s, m["final_error_px"], m["renderer"]) for (g, s), m in single.items())
     summary = (out / "summary.md").read_text()
     assert summary in stdout
     assert "| controller.gain=1 | 2 | 0/2 | 0 |" in summary and "final_error_px median [p10, p90]" in summary

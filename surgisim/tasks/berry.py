@@ -144,7 +144,7 @@ def check_berry(where: str, s) -> None:
 
 #: Berry's navigation around an unknown object (a free camera, rendered; no holder).
 METRICS = ("centre_error_max_px", "size_error_max_ratio", "centre_error_final_px", "travel_angle_deg",
-           "distance_variation_ratio", "features_lost_frames", "frames", "sim_time_s", "wall_time_s", "realtime_factor")
+           "distance_variation_ratio", "features_lost_frames", "frames", "sim_time_s", "wall_time_s", "realtime_factor", "renderer")
 
 MESH_LATITUDES, MESH_LONGITUDES = 32, 64
 

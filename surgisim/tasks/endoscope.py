@@ -149,7 +149,7 @@ def check_endoscope(where: str, s) -> None:
 METRICS = ("mode", "backlash_compensation", "rms_disturbance_px", "rms_residual_px", "residual_ratio", "residual_ratio_whole",
            "rms_residual_per_period_px", "residual_ratio_per_period", "periods_to_converge", "estimated_period_s",
            "jacobian_relative_error", "tip_arc_error_m", "backlash_deg", "final_stage", "features_lost_frames",
-           "frames", "sim_time_s", "wall_time_s", "realtime_factor")
+           "frames", "sim_time_s", "wall_time_s", "realtime_factor", "renderer")
 
 SETTLE_PERIODS = 3       # breathing periods the repetitive controller learns before the overall residual
 CONVERGED_RATIO = 0.15   # periods_to_converge: the first period from which every one stays at or below this ratio
