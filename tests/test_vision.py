@@ -1,8 +1,9 @@
-"""The spot detector: sub-pixel centroid, and rejection of bright things that are not the spot."""
+"""The spot detector: sub-pixel centroid, and rejection of bright things that are not the spot;
+its ring median is numpy's to the bit."""
 import cv2
 import numpy as np
 
-from surgisim.vision.spots import SpotDetectorParams, detect_spot
+from surgisim.vision.spots import SpotDetectorParams, _median, detect_spot
 
 PARAMS = SpotDetectorParams(threshold=180, min_area_px=6, max_area_px=2000, max_elongation=2.0)
 
@@ -54,3 +55,11 @@ def test_two_spot_like_blobs_are_ambiguous_not_guessed():
 def test_nothing_bright_means_not_found():
     det = detect_spot(tissue(np.random.default_rng(3)), PARAMS)
     assert det.spot is None and det.status == "not found"
+
+
+def test_the_ring_median_is_numpys_to_the_bit():
+    """Odd and even counts, integer grey levels (ties, halves) and arbitrary values."""
+    rng = np.random.default_rng(2)
+    for n in list(range(1, 12)) + [40, 41, 97]:
+        for values in (rng.integers(0, 256, n).astype(float), rng.normal(100.0, 30.0, n)):
+            assert _median(values) == np.median(values), values

@@ -62,6 +62,8 @@ def bright_blobs(grey: np.ndarray, threshold: int) -> list[Blob]:
     The centroid weighs the region grown by one pixel with its brightness above the local
     background (the median of a ring around it), so the partly lit edge pixels that the
     threshold cut off still count, and a region's shape comes from its second moments.
+    (Written for speed, blobs being per frame: each step gives the same bits as np.median over the
+    ring and np.mgrid coordinates would.)
     """
     n, labels, stats, _ = cv2.connectedComponentsWithStats((grey > threshold).astype(np.uint8), connectivity=8)
     H, W = grey.shape
@@ -73,18 +75,30 @@ def bright_blobs(grey: np.ndarray, threshold: int) -> list[Blob]:
         grown = cv2.dilate(region, _CROSS).astype(bool)
         ring = cv2.dilate(region, _SQUARE, iterations=3).astype(bool) & ~grown
         patch = grey[y0:y1, x0:x1].astype(np.float64)
-        background = np.median(patch[ring]) if ring.any() else float(threshold)
+        background = _median(patch[ring]) if ring.any() else float(threshold)
         weight = np.where(grown, np.clip(patch - background, 0.0, None), 0.0)
-        vs, us = np.mgrid[y0:y1, x0:x1]
         m = weight.sum()
-        u, v = (weight * us).sum() / m, (weight * vs).sum() / m
-        inside = region.astype(bool)
-        du, dv = us[inside] - us[inside].mean(), vs[inside] - vs[inside].mean()
-        cov = np.array([[du @ du, du @ dv], [du @ dv, dv @ dv]]) / area + np.eye(2) / 12.0
+        u, v = (weight * np.arange(x0, x1)).sum() / m, (weight * np.arange(y0, y1)[:, None]).sum() / m
+        vs, us = np.nonzero(region)                      # the region's pixels, row by row
+        us, vs = us + x0, vs + y0
+        du, dv = us - us.mean(), vs - vs.mean()
+        cov = np.array([[du @ du, du @ dv], [du @ dv, dv @ dv]]) / area + _PIXEL_VARIANCE
         lo, hi = np.linalg.eigvalsh(cov)
         clipped = x == 0 or y == 0 or x + w == W or y + h == H
         blobs.append(Blob(float(u), float(v), int(area), float(np.sqrt(hi / lo)), bool(clipped)))
     return blobs
+
+
+# A uniform pixel's own second moment (px^2), on both axes.
+_PIXEL_VARIANCE = np.eye(2) / 12.0
+
+
+def _median(values: np.ndarray) -> float:
+    """np.median of a 1-D array of finite numbers, as numpy computes it (the middle one, or the
+    mean of the middle two), without its per-call overhead."""
+    ordered = np.sort(values)
+    middle = len(ordered) // 2
+    return ordered[middle] if len(ordered) % 2 else (ordered[middle - 1] + ordered[middle]) / 2
 
 
 def detect_spot(rgb: np.ndarray, params: SpotDetectorParams) -> SpotDetection:
