@@ -2,15 +2,20 @@
 the rendered disc's centroid with both, near the image borders too; the GL image of a scenario's
 scene is TinyRenderer's up to a few pixels at triangle edges, primitives included (with and
 without a specular term); GL leaves out the shapes wholly outside the view, which changes no pixel;
-GL renders and runs are bit-identical run after run; auto falls back to tiny where no EGL context can be made,
-an explicit gl there is a one-line error. The GL tests skip, saying why, without an EGL context."""
+GL renders and runs are bit-identical run after run, in one process and in two; auto falls back
+to tiny where no EGL context can be made, an explicit gl there is a one-line error. The GL tests
+skip, saying why, without an EGL context."""
+import json
 import math
+import subprocess
+import sys
 
 import cv2
 import moderngl
 import numpy as np
 import pytest
 
+from surgisim import ROOT
 from surgisim.camera.model import Intrinsics, column_major, gl_projection, gl_view
 from surgisim.linalg import homogeneous, rpy_matrix
 from surgisim.scenario import load
@@ -137,7 +142,8 @@ def test_shapes_outside_the_view_are_left_out_and_the_image_is_unchanged(monkeyp
     culled = scene.render(*args)
     calls = []
     original = moderngl.VertexArray.render
-    monkeypatch.setattr(moderngl.VertexArray, "render", lambda self, *a, **k: (calls.append(1), original(self, *a, **k)))
+    monkeypatch.setattr(moderngl.VertexArray, "render",
+                        lambda self, *a, **k: (calls.append(1), original(self, *a, **k)))
     assert np.array_equal(scene.render(*args), culled)
     assert len(calls) == 2                                # in view and across the border
     monkeypatch.setattr(gl_renderer, "frustum_planes", lambda PV: np.zeros((0, 4)))   # culling off
@@ -164,6 +170,25 @@ def test_gl_renders_and_runs_are_bit_identical(make_sim):
         runs.append({k: v for k, v in run.items() if k not in ("wall_time_s", "realtime_factor")})
     assert runs[0] == runs[1]
     assert runs[0]["frames"] > 20 and runs[0]["initial_error_px"] > 80 and runs[0]["renderer"] == "gl"
+
+
+def test_gl_runs_in_two_processes_give_the_same_metrics(tmp_path):
+    """Two `surgisim run` processes at once, 0.3 s of heart_tracking with gl (150 exposures, sensor
+    noise on, spots and LEDs blinking, markers hidden and shown; blink detection and the stages
+    act on every image): the same metrics JSON, wall time aside."""
+    renderer_or_skip("gl")
+    command = [sys.executable, "-m", "surgisim.cli", "run", "heart_tracking", "--no-record", "--duration", "0.3",
+               "--set", 'camera.renderer="gl"', "--metrics"]
+    runs = [subprocess.Popen(command + [str(tmp_path / f"{k}.json")], cwd=ROOT, stdout=subprocess.DEVNULL,
+                             stderr=subprocess.PIPE, text=True) for k in range(2)]
+    for run in runs:
+        _, err = run.communicate(timeout=600)                    # guards a hang
+        assert run.returncode == 1, err                          # 0.3 s: the [expect] fails, the run does not
+    metrics = [{k: v for k, v in json.loads((tmp_path / f"{k}.json").read_text()).items()
+                if k not in ("wall_time_s", "realtime_factor")} for k in range(2)]
+    assert metrics[0] == metrics[1]
+    assert metrics[0]["renderer"] == "gl" and metrics[0]["frames"] == 149   # of 150 exposed: one in transit
+    assert metrics[0]["detection_recall"] > 0.5 and metrics[0]["final_error_px"] is not None
 
 
 def test_every_rendered_task_reports_the_renderer_it_used(make_sim):
