@@ -321,9 +321,9 @@ class _Draw:
 
 @dataclass
 class _Body:
-    """A body with visual shapes: whether its base has some (their pose's row in the frame's
-    pose array comes first), its links that have some (the rows after, in this order), the base's
-    link frame from its inertial frame (None: the same)."""
+    """A body with visual shapes: whether its base has some, its links that have some, the base's
+    link frame from its inertial frame (None: the same), and its first row in the frame's pose
+    array (the base's if it has shapes, then its links' in this order)."""
 
     body: int
     base: bool
