@@ -318,14 +318,14 @@ class Loop:
 
     # --- shared ---------------------------------------------------------------------------------
     def project_truth(self, wMc: np.ndarray, wP: np.ndarray | None) -> np.ndarray:
-        """Pixel of a world point seen by the true camera; nan when absent, behind or out of view."""
-        if wP is not None:
-            cP = wMc[:3, :3].T @ (np.asarray(wP) - wMc[:3, 3])   # the rigid inverse
-            if cP[2] > 0:
-                uv = self.intrinsics.project(cP)
-                if self.intrinsics.contains(uv):
-                    return uv
-        return np.full(2, np.nan)
+        """Pixel (2,) of a world point, or pixels (n, 2) of points (n, 3), seen by the true camera
+        at wMc; nan where absent (None), behind the camera or out of view."""
+        if wP is None:
+            return np.full(2, np.nan)
+        cP = (np.asarray(wP, dtype=float) - wMc[:3, 3]) @ wMc[:3, :3]   # the rigid inverse, row by row
+        front = cP[..., 2] > 0
+        uv = self.intrinsics.project(np.where(front[..., None], cP, 1.0))
+        return np.where((front & self.intrinsics.contains(uv))[..., None], uv, np.nan)
 
     def _expose(self) -> None:
         wMc = self.camera_pose()

@@ -39,9 +39,12 @@ class Intrinsics:
         uv = np.asarray(uv, dtype=float)
         return np.stack([(uv[..., 0] - self.cx) / self.fx, (uv[..., 1] - self.cy) / self.fy], axis=-1)
 
-    def contains(self, uv: np.ndarray) -> bool:
-        """True when pixel uv lies inside the image (pixel centres 0 .. width-1)."""
-        return bool(-0.5 <= uv[0] < self.width - 0.5 and -0.5 <= uv[1] < self.height - 0.5)
+    def contains(self, uv: np.ndarray) -> np.ndarray:
+        """True where pixels uv (..., 2) lie inside the image (pixel centres 0 .. width-1); False
+        for nan."""
+        uv = np.asarray(uv, dtype=float)
+        u, v = uv[..., 0], uv[..., 1]
+        return (-0.5 <= u) & (u < self.width - 0.5) & (-0.5 <= v) & (v < self.height - 0.5)
 
 
 def gl_projection(intr: Intrinsics, near: float, far: float) -> np.ndarray:

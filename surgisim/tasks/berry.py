@@ -211,7 +211,7 @@ def place_object(scene: Scene, section, source: str) -> Ellipsoid:
     x, y = section.position_m
     rays = [(0.0, 0.0)] + [(a * math.cos(k * math.pi / 4), b * math.sin(k * math.pi / 4)) for k in range(8)]
     top = np.array([[x + dx, y + dy, 1.0] for dx, dy in rays])
-    hits = scene.ray_cast_batch(top, top - [0.0, 0.0, 2.0])
+    hits, _ = scene.ray_cast_batch(top, top - [0.0, 0.0, 2.0])
     if np.isnan(hits[0, 2]):
         raise ScenarioError(f"{source}: object.position_m: expected a point above the organ, got [{x:g}, {y:g}]")
     centre = np.array([x, y, hits[0, 2] + c - section.sink_m])

@@ -24,7 +24,7 @@ from surgisim.runner import Loop
 from surgisim.sections import Faults, FixedCamera, Instrument, Phantom, Run, Task, Timing
 from surgisim.vision.blink import BlinkDetector, BlinkParams
 from surgisim.vision.cross_ratio import depth_from_cross_ratio, spot_centre
-from surgisim.world.lights import LaserPointer, Marker, billboard, on_fraction
+from surgisim.world.lights import LaserPointer, Marker, billboard, cast_lasers, on_fraction
 
 
 # --- the scenario's tables, cross-key rules and metrics ------------------------------------
@@ -121,12 +121,16 @@ def look_at(eye: np.ndarray, target: np.ndarray) -> np.ndarray:
     return homogeneous(np.column_stack([cross3(y, z), y, z]), eye)
 
 
-def segment_distance(a0: np.ndarray, a1: np.ndarray, b0: np.ndarray, b1: np.ndarray) -> float:
-    """Smallest distance between segments a0-a1 and b0-b1 (sampled on a, exact on b; m)."""
+def segment_distances(a0: np.ndarray, a1: np.ndarray, b0: np.ndarray, b1: np.ndarray) -> np.ndarray:
+    """Smallest distance (m) between each segment a0-a1[i] (a1: (n, 3)) and the segment b0-b1
+    (sampled at 200 points on a, exact on b)."""
     d = b1 - b0
-    points = a0 + np.linspace(0.0, 1.0, 200)[:, None] * (a1 - a0)
+    points = a0 + _SAMPLES[:, None, None] * (a1 - a0)          # (200, n, 3)
     s = np.clip((points - b0) @ d / (d @ d), 0.0, 1.0)
-    return float(np.linalg.norm(points - (b0 + s[:, None] * d), axis=1).min())
+    return np.linalg.norm(points - (b0 + s[..., None] * d), axis=-1).min(axis=0)
+
+
+_SAMPLES = np.linspace(0.0, 1.0, 200)
 
 
 class Krupa(Loop):
@@ -174,26 +178,30 @@ class Krupa(Loop):
 
     def _cast_fibres(self, level: float) -> list:
         """Cast and draw the four spots at this brightness; their world points (None: no hit)."""
-        spots = []
         for laser, (origin, direction) in zip(self.lasers, self._fibre_rays()):
             laser.set_ray(origin, direction)
-            spot = laser.update(level)
-            spots.append(None if spot is None else spot.point)
-        return spots
+        return [None if spot is None else spot.point for spot in cast_lasers(self.lasers, level)]
 
-    def visible(self, wP: np.ndarray, wMtip: np.ndarray, slack: float = 5e-4) -> bool:
-        """True when neither the tissue (ray cast) nor the instrument's shaft (a cylinder of
-        SHAFT_RADIUS from the tip wMtip back SHAFT_LENGTH) lies between the camera and wP (truth)."""
+    def visible(self, wP: np.ndarray, wMtip: np.ndarray, slack: float = 5e-4) -> np.ndarray:
+        """For each world point wP (n, 3): True when neither the tissue (ray cast) nor the
+        instrument's shaft (a cylinder of SHAFT_RADIUS from the tip wMtip back SHAFT_LENGTH) lies
+        between the camera and it (truth)."""
         eye = self.wMc[:3, 3]
-        hit = self.scene.ray_cast(eye, wP + (wP - eye) * 1e-3)
-        if hit is not None and np.linalg.norm(hit[0] - eye) < np.linalg.norm(wP - eye) - slack:
-            return False
+        hits, _ = self.scene.ray_cast_batch(np.tile(eye, (len(wP), 1)), wP + (wP - eye) * 1e-3)
+        hidden = np.linalg.norm(hits - eye, axis=1) < np.linalg.norm(wP - eye, axis=1) - slack   # nan: no hit
         tip = wMtip[:3, 3]
-        return segment_distance(eye, wP, tip, tip - SHAFT_LENGTH * wMtip[:3, 2]) > SHAFT_RADIUS
+        return ~hidden & (segment_distances(eye, wP, tip, tip - SHAFT_LENGTH * wMtip[:3, 2]) > SHAFT_RADIUS)
 
     def _truth_px(self, points: list, wMtip: np.ndarray) -> np.ndarray:
-        return np.array([self.project_truth(self.wMc, p) if p is not None and self.visible(p, wMtip)
-                         else (np.nan, np.nan) for p in points])
+        """True pixels (n, 2) of world points (None: absent) seen by the true camera; nan where
+        absent, out of view or hidden (visible)."""
+        px = np.full((len(points), 2), np.nan)
+        present = [k for k, p in enumerate(points) if p is not None]
+        if present:
+            P = np.array([points[k] for k in present])
+            seen = self.visible(P, wMtip)
+            px[np.array(present)[seen]] = self.project_truth(self.wMc, P[seen])
+        return px
 
     def true_depth(self, M: np.ndarray | None = None) -> float | None:
         """Distance (m) from the tip (pose M, the current one by default) along the shaft axis to
@@ -207,7 +215,9 @@ class Krupa(Loop):
         spots or the given world points (truth); nan when a spot is missing or out of view."""
         if points is None:
             points = [laser.spot.point if laser.spot else None for laser in self.lasers]
-        px = np.array([self.project_truth(self.wMc, p) if p is not None else (np.nan, np.nan) for p in points])
+        if any(p is None for p in points):
+            return np.full(2, np.nan)
+        px = self.project_truth(self.wMc, np.array(points))
         if np.isnan(px).any():
             return np.full(2, np.nan)
         centre = spot_centre(px)
@@ -230,9 +240,11 @@ class Krupa(Loop):
             wMb = billboard(self.plant.link_pose(name)[:3, 3], eye, axis, SHAFT_RADIUS + self.scenario.lights.led_radius_m)
             led.show(wMb, led_level)
             led_points.append(wMb[:3, 3])
-        return {"laser_level": laser_level, "led_level": led_level, "spots_px": self._truth_px(spots, wMtip),
-                "leds_px": self._truth_px(led_points, wMtip), "centre_px": self.true_centre_px(),
-                "depth_m": self.true_depth(wMtip), "flashers_px": self._truth_px([f.point for f in self.flashers], wMtip)}
+        points = spots + led_points + [f.point for f in self.flashers]
+        px = self._truth_px(points, wMtip)
+        return {"laser_level": laser_level, "led_level": led_level, "spots_px": px[:len(spots)],
+                "leds_px": px[len(spots):len(spots) + len(led_points)], "centre_px": self.true_centre_px(),
+                "depth_m": self.true_depth(wMtip), "flashers_px": px[len(spots) + len(led_points):]}
 
     # --- perception ----------------------------------------------------------------------------
     def process(self, frame: Frame) -> None:
@@ -287,8 +299,9 @@ class Krupa(Loop):
             centres = []
             for sign in (1.0, -1.0):
                 q = q0 + Jt_inv @ (sign * _FD_STEP * np.eye(4)[axis])
-                hits = [self.scene.ray_cast(o, o + d) for o, d in self._fibre_rays(q)]
-                centres.append(self.true_centre_px([None if h is None else h[0] for h in hits]))
+                origins, directions = np.array(self._fibre_rays(q)).transpose(1, 0, 2)
+                hits, _ = self.scene.ray_cast_batch(origins, origins + directions)
+                centres.append(self.true_centre_px([None if np.isnan(h[0]) else h for h in hits]))
             columns.append((centres[0] - centres[1]) / (2 * _FD_STEP))
         return np.column_stack(columns)
 

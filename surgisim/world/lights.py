@@ -10,6 +10,7 @@ shapes that a plain threshold would pick too: a specular streak is long and thin
 rejects it); a pale patch is static and a flasher keeps its own clock (the blink filter rejects
 them).
 """
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -26,38 +27,55 @@ _AWAY = homogeneous(np.eye(3), [0.0, 0.0, -10.0])
 CLEARANCE = 5e-5
 
 
+def _norm(v: np.ndarray) -> float:
+    """np.linalg.norm of a 3-vector, the same bits, without its per-call overhead (lights are posed
+    every frame)."""
+    return math.sqrt(v @ v)
+
+
 def surface_frame(point: np.ndarray, normal: np.ndarray, heading: np.ndarray, lift: float = CLEARANCE) -> np.ndarray:
     """Pose whose z is the surface normal, x the heading projected on the tangent plane, origin
     lifted by `lift` along the normal."""
-    z = normal / np.linalg.norm(normal)
-    x = heading - np.dot(heading, z) * z
-    if np.linalg.norm(x) < 1e-9:
+    z = normal / _norm(normal)
+    x = heading - (heading @ z) * z
+    if _norm(x) < 1e-9:
         x = cross3(z, [0.0, 1.0, 0.0])
-    x /= np.linalg.norm(x)
-    return homogeneous(np.column_stack([x, cross3(z, x), z]), point + lift * z)
+    x = x / _norm(x)
+    M = np.eye(4)
+    M[:3, 0], M[:3, 1], M[:3, 2], M[:3, 3] = x, cross3(z, x), z, point + lift * z
+    return M
 
 
-def clearing_lift(scene: Scene, wMs: np.ndarray, radius: float, samples: int = 12) -> float:
-    """Lift (m) that puts a disc of this radius, posed by wMs on a surface, above the surface
-    everywhere under its rim: the highest surface point under the rim, plus the clearance."""
-    a = np.linspace(0.0, 2 * np.pi, samples, endpoint=False)
-    rim = wMs[:3, 3] + radius * (np.outer(np.cos(a), wMs[:3, 0]) + np.outer(np.sin(a), wMs[:3, 1]))
-    n = wMs[:3, 2]
-    hits = scene.ray_cast_batch(rim + 0.005 * n, rim - 0.005 * n)
-    heights = (hits - wMs[:3, 3]) @ n
-    return CLEARANCE + max(0.0, float(np.nanmax(heights, initial=0.0)))
+_RIM = np.linspace(0.0, 2 * np.pi, 12, endpoint=False)
+_RIM_COS, _RIM_SIN = np.cos(_RIM), np.sin(_RIM)
+
+
+def clearing_lifts(scene: Scene, poses: list, radii: list) -> list[float]:
+    """Lift (m) for each disc, of radius radii[k] posed by poses[k] on a surface, that puts it
+    above the surface everywhere under its rim: the highest surface point under 12 points of the
+    rim, plus the clearance. One batch of ray casts for all discs."""
+    rims = [wMs[:3, 3] + r * (np.outer(_RIM_COS, wMs[:3, 0]) + np.outer(_RIM_SIN, wMs[:3, 1]))
+            for wMs, r in zip(poses, radii)]
+    starts = np.concatenate([rim + 0.005 * wMs[:3, 2] for rim, wMs in zip(rims, poses)])
+    ends = np.concatenate([rim - 0.005 * wMs[:3, 2] for rim, wMs in zip(rims, poses)])
+    hits, _ = scene.ray_cast_batch(starts, ends)
+    n = len(_RIM)
+    return [CLEARANCE + max(0.0, float(np.nanmax((hits[k * n:(k + 1) * n] - wMs[:3, 3]) @ wMs[:3, 2], initial=0.0)))
+            for k, wMs in enumerate(poses)]
 
 
 def billboard(p: np.ndarray, eye: np.ndarray, axis: np.ndarray, clearance: float) -> np.ndarray:
     """Pose of a disc that shows a glowing ball at p on an instrument's axis to a camera at eye: it
     faces the camera (z towards it) and is moved along the line of sight until it clears a shaft
     of radius clearance minus the disc's radius, so it projects where p does."""
-    towards = (eye - p) / np.linalg.norm(eye - p)
-    sin_view = max(np.linalg.norm(cross3(towards, axis)), 0.2)
+    towards = (eye - p) / _norm(eye - p)
+    sin_view = max(_norm(cross3(towards, axis)), 0.2)
     centre = p + (clearance / sin_view + 5e-4) * towards
     x = cross3([0.0, 0.0, 1.0], towards)
-    x = x / np.linalg.norm(x) if np.linalg.norm(x) > 1e-9 else np.array([1.0, 0.0, 0.0])
-    return homogeneous(np.column_stack([x, cross3(towards, x), towards]), centre)
+    x = x / _norm(x) if _norm(x) > 1e-9 else np.array([1.0, 0.0, 0.0])
+    M = np.eye(4)
+    M[:3, 0], M[:3, 1], M[:3, 2], M[:3, 3] = x, cross3(towards, x), towards, centre
+    return M
 
 
 class Marker:
@@ -121,17 +139,28 @@ class LaserPointer:
 
         Returns where the beam lands (truth, also while off), or None if it hits nothing.
         """
-        hit = self.scene.ray_cast(self.origin, self.origin + self.direction)
-        if hit is None:
-            self.spot = None
-            self.marker.show(_AWAY, 0.0)
-            return None
-        point, normal = hit
-        lift = clearing_lift(self.scene, surface_frame(point, normal, self.direction, 0.0), self.radius)
-        wMs = surface_frame(point, normal, self.direction, lift)
-        self.spot = LaserSpot(wMs[:3, 3])
-        self.marker.show(wMs, level)
-        return self.spot
+        return cast_lasers([self], level)[0]
+
+
+def cast_lasers(lasers: list[LaserPointer], level: float) -> list[LaserSpot | None]:
+    """LaserPointer.update for several beams in one scene, with one batch of ray casts for the
+    beams and one for their spots' rims."""
+    scene = lasers[0].scene
+    points, normals = scene.ray_cast_batch(np.array([laser.origin for laser in lasers]),
+                                           np.array([laser.origin + laser.direction for laser in lasers]))
+    hit = [k for k in range(len(lasers)) if not np.isnan(points[k, 0])]
+    flat = [surface_frame(points[k], normals[k], lasers[k].direction, 0.0) for k in hit]
+    lifts = clearing_lifts(scene, flat, [lasers[k].radius for k in hit]) if hit else []
+    for laser in lasers:
+        laser.spot = None
+    for k, wMs, lift in zip(hit, flat, lifts):
+        wMs = surface_frame(points[k], normals[k], lasers[k].direction, lift)
+        lasers[k].spot = LaserSpot(wMs[:3, 3])
+        lasers[k].marker.show(wMs, level)
+    for laser in lasers:
+        if laser.spot is None:
+            laser.marker.show(_AWAY, 0.0)
+    return [laser.spot for laser in lasers]
 
 
 def on_fraction(t0: float, t1: float, period: float, phase: float = 0.0, on_s: float | None = None) -> float:
@@ -190,7 +219,7 @@ def add_patch(scene: Scene, x: float, y: float, radius: float, rgba: tuple) -> P
     wMb = _drop_on_surface(scene, x, y)
     if wMb is None:
         return None
-    wMb = surface_frame(wMb[:3, 3], wMb[:3, 2], wMb[:3, 0], clearing_lift(scene, wMb, radius))
+    wMb = surface_frame(wMb[:3, 3], wMb[:3, 2], wMb[:3, 0], clearing_lifts(scene, [wMb], [radius])[0])
     marker = Marker(scene, "disc", (radius,), rgba)
     marker.show(wMb, 1.0)
     return Placed(marker.body, wMb)

@@ -153,10 +153,12 @@ class Scene:
             return None
         return np.array(hit[3]), np.array(hit[4])
 
-    def ray_cast_batch(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        """Hit points (n, 3) of segments a[i] -> b[i]; nan rows where nothing is hit."""
+    def ray_cast_batch(self, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """First hits on segments a[i] -> b[i], in one call: points and normals (n, 3) in the
+        world, nan rows where nothing is hit (each row as ray_cast would find it)."""
         hits = self.client.rayTestBatch(a.tolist(), b.tolist())
-        return np.array([h[3] if h[0] >= 0 else (np.nan,) * 3 for h in hits])
+        out = np.array([h[3] + h[4] if h[0] >= 0 else (np.nan,) * 6 for h in hits]).reshape(len(hits), 6)
+        return out[:, :3], out[:, 3:]
 
     def render(self, view: list, projection: list, width: int, height: int,
                light_direction: np.ndarray, lighting: Lighting) -> np.ndarray:
