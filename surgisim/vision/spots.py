@@ -6,6 +6,7 @@ centroids. A specular streak
 passes the threshold but is long and thin (elongation test); a large glare fails the area test.
 Pixels: origin at the top-left pixel's centre, u right, v down.
 """
+import math
 from dataclasses import dataclass
 
 import cv2
@@ -62,48 +63,47 @@ def bright_blobs(grey: np.ndarray, threshold: int) -> list[Blob]:
     The centroid weighs the region grown by one pixel with its brightness above the local
     background (the median of a ring around it), so the partly lit edge pixels that the
     threshold cut off still count (the region's plain centroid where nothing stands above that
-    background), and a region's shape comes from its second moments.
-    (Written for speed, blobs being per frame: each step gives the same bits as np.median over the
-    ring and np.mgrid coordinates would.)
+    background), and a region's shape comes from its second moments. (Per frame and per blob:
+    written with few calls, OpenCV's moments for the sums.)
     """
     n, labels, stats, _ = cv2.connectedComponentsWithStats((grey > threshold).astype(np.uint8), connectivity=8)
     H, W = grey.shape
     blobs = []
-    for k in range(1, n):
-        x, y, w, h, area = stats[k]
+    for k, (x, y, w, h, area) in enumerate(stats.tolist()[1:], start=1):
         x0, y0, x1, y1 = max(x - 3, 0), max(y - 3, 0), min(x + w + 3, W), min(y + h + 3, H)
-        region = (labels[y0:y1, x0:x1] == k).astype(np.uint8)
-        grown = cv2.dilate(region, _CROSS).astype(bool)
-        ring = cv2.dilate(region, _SQUARE, iterations=3).astype(bool) & ~grown
-        patch = grey[y0:y1, x0:x1].astype(np.float64)
-        background = _median(patch[ring]) if ring.any() else float(threshold)
-        weight = np.where(grown, np.clip(patch - background, 0.0, None), 0.0)
-        m = weight.sum()
-        vs, us = np.nonzero(region)                      # the region's pixels, row by row
-        us, vs = us + x0, vs + y0
-        if m > 0:
-            u = (weight * np.arange(x0, x1)).sum() / m
-            v = (weight * np.arange(y0, y1)[:, None]).sum() / m
-        else:   # the ring brighter than the region (noise, a neighbour): no weight to centre by
-            u, v = us.mean(), vs.mean()
-        du, dv = us - us.mean(), vs - vs.mean()
-        cov = np.array([[du @ du, du @ dv], [du @ dv, dv @ dv]]) / area + _PIXEL_VARIANCE
-        lo, hi = np.linalg.eigvalsh(cov)
+        region = (labels[y0:y1, x0:x1] == k).view(np.uint8)
+        grown = cv2.dilate(region, _CROSS)
+        ring = cv2.dilate(region, _SQUARE, iterations=3) > grown
+        patch = grey[y0:y1, x0:x1]
+        around = patch[ring]
+        background = _median(around) if around.size else float(threshold)
+        lit = cv2.moments(np.maximum(patch - background, 0.0) * grown)
+        shape = cv2.moments(region, binaryImage=True)
+        centre = lit if lit["m00"] > 0 else shape   # the ring brighter than the region (noise, a neighbour): no weight
+        u, v = x0 + centre["m10"] / centre["m00"], y0 + centre["m01"] / centre["m00"]
         clipped = x == 0 or y == 0 or x + w == W or y + h == H
-        blobs.append(Blob(float(u), float(v), int(area), float(np.sqrt(hi / lo)), bool(clipped)))
+        blobs.append(Blob(u, v, area, _elongation(shape["mu20"] / area + _PIXEL_VARIANCE, shape["mu11"] / area,
+                                                  shape["mu02"] / area + _PIXEL_VARIANCE), clipped))
     return blobs
 
 
 # A uniform pixel's own second moment (px^2), on both axes.
-_PIXEL_VARIANCE = np.eye(2) / 12.0
+_PIXEL_VARIANCE = 1.0 / 12.0
+
+
+def _elongation(a: float, b: float, c: float) -> float:
+    """Ratio of the principal axes of the second moments [[a, b], [b, c]] (px^2): the square root
+    of the ratio of their eigenvalues, in closed form."""
+    mean, radius = (a + c) / 2, math.hypot((a - c) / 2, b)
+    return math.sqrt((mean + radius) / (mean - radius))
 
 
 def _median(values: np.ndarray) -> float:
-    """np.median of a 1-D array of finite numbers, as numpy computes it (the middle one, or the
-    mean of the middle two), without its per-call overhead."""
-    ordered = np.sort(values)
+    """np.median of a 1-D array of grey levels (the middle one, or the mean of the middle two),
+    without its per-call overhead."""
+    ordered = np.sort(values).tolist()
     middle = len(ordered) // 2
-    return ordered[middle] if len(ordered) % 2 else (ordered[middle - 1] + ordered[middle]) / 2
+    return float(ordered[middle]) if len(ordered) % 2 else (ordered[middle - 1] + ordered[middle]) / 2
 
 
 def detect_spot(rgb: np.ndarray, params: SpotDetectorParams) -> SpotDetection:
