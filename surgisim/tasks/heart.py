@@ -114,6 +114,19 @@ class HeartTracking(Krupa):
         self.track: list[dict] = []                # per control step while tracking (truth, predictions)
         self.mark_lost_frames = 0                  # laser frames with the spot centre but not the whole mark
         self.controller = TakeOver(self.controller, self.ready, self._take_over)
+        self.predictors = self._predictors()       # the compensator's, built here: the filters' import is slow
+
+    def _predictors(self) -> list:
+        """One disturbance predictor per axis (x, y, z: world), fed at the laser frames' rate. The
+        vertical row sees the most of both rhythms: its trackers give every row's fundamentals."""
+        sc, tr = self.scenario, self.scenario.tracking
+        sample_s = 2.0 / sc.camera.rate_hz
+        bank = replace(OscillatorBank(), harmonics=tuple(int(n) for n in tr.harmonics),
+                       process_std=tuple(tr.process_std))
+        vertical = make_predictor(tr.predictor, sample_s, tr.breathing_hz, tr.heart_hz, 1.0, defaults=bank)
+        rhythm = vertical if isinstance(vertical, HarmonicPredictor) else None
+        return [make_predictor(tr.predictor, sample_s, tr.breathing_hz, tr.heart_hz, 1.0, rhythm=rhythm,
+                               defaults=bank) for _ in range(2)] + [vertical]
 
     # --- perception -----------------------------------------------------------------------------
     def perceive(self, frame: Frame):
@@ -157,17 +170,10 @@ class HeartTracking(Krupa):
         t = self.sample[0]
         x, y = self.features(self.sample)
         sample_s = 2.0 / sc.camera.rate_hz
-        # The vertical row sees the most of both rhythms: its trackers give every row's fundamentals.
-        bank = replace(OscillatorBank(), harmonics=tuple(int(n) for n in tr.harmonics),
-                       process_std=tuple(tr.process_std))
-        vertical = make_predictor(tr.predictor, sample_s, tr.breathing_hz, tr.heart_hz, 1.0, defaults=bank)
-        rhythm = vertical if isinstance(vertical, HarmonicPredictor) else None
-        predictors = [make_predictor(tr.predictor, sample_s, tr.breathing_hz, tr.heart_hz, 1.0, rhythm=rhythm,
-                                     defaults=bank) for _ in range(2)] + [vertical]
         self.lead_s = ctl.compute_delay_s + tr.time_constant_s
         params = CompensationParams(ctl.mode, tr.gain, self.lead_s, y.copy(), 1.0 / ctl.rate_hz,
                                     round(ctl.compute_delay_s * ctl.rate_hz), sample_s, smoothing_s=tr.time_constant_s)
-        self.compensator = Compensator(params, -np.eye(3), x, predictors)
+        self.compensator = Compensator(params, -np.eye(3), x, self.predictors)
         self.compensator.measure(t, x, y, (0, 1, 2))
         # truth at the take-over
         self.t_ref = self.t
