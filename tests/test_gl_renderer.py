@@ -5,6 +5,7 @@ without a specular term); GL leaves out the shapes wholly outside the view, whic
 GL renders and runs are bit-identical run after run, in one process and in two; auto falls back
 to tiny where no EGL context can be made, an explicit gl there is a one-line error. The GL tests
 skip, saying why, without an EGL context."""
+import gc
 import json
 import math
 import subprocess
@@ -121,6 +122,25 @@ def test_primitives_are_tessellated_as_tinyrenderer_does(lighting):
     differ = (np.abs(tiny.astype(int) - image.astype(int)) > 2).any(axis=2)
     assert covered.sum() > 2000                      # the four shapes are in view
     assert differ.sum() <= 0.005 * covered.sum(), (differ.sum(), covered.sum())
+
+
+def test_a_gl_scene_dropped_unclosed_frees_its_gl_objects():
+    """moderngl frees nothing when its objects are collected: a simulation left unclosed kept
+    about 2 MiB of buffers and textures alive per run (measured: 20 unclosed centering runs,
+    268 to 299 MiB); the scene's finalizer releases them."""
+    renderer_or_skip("gl")
+    scene = Scene("gl")
+    c = scene.client
+    c.createMultiBody(0.0, -1, c.createVisualShape(pb.GEOM_SPHERE, radius=0.005), [0.0, 0.0, 0.1])
+    intr = Intrinsics(fx=300.0, fy=300.0, cx=159.5, cy=119.5, width=320, height=240)
+    wMc = homogeneous(rpy_matrix([math.pi, 0.0, 0.0]), [0.0, 0.0, 0.2])
+    scene.render(column_major(gl_view(wMc)), column_major(gl_projection(intr, 0.005, 1.0)), 320, 240,
+                 -wMc[:3, 2], Lighting())
+    buffers = [buffer for draw in scene._gl.draws for buffer in draw.buffers]
+    assert buffers and not any(isinstance(b.mglo, moderngl.InvalidObject) for b in buffers)
+    del scene
+    gc.collect()
+    assert all(isinstance(b.mglo, moderngl.InvalidObject) for b in buffers)
 
 
 def test_shapes_outside_the_view_are_left_out_and_the_image_is_unchanged(monkeypatch):

@@ -193,6 +193,15 @@ def read_obj(path: Path, scale) -> Geometry:
     return Geometry(positions, _unit(normals), uv, np.asarray(triangles).reshape(-1, 3))
 
 
+@functools.lru_cache(maxsize=32)
+def _read_obj_once(file: str, scale: tuple, mtime_ns: int) -> Geometry:
+    """read_obj, once per process for a file as it is (the arrays made read-only: scenes share them)."""
+    geometry = read_obj(Path(file), scale)
+    for array in (geometry.positions, geometry.normals, geometry.uv, geometry.triangles):
+        array.flags.writeable = False
+    return geometry
+
+
 def box(half_extents) -> Geometry:
     """A box's six faces, four vertices each with the face's normal."""
     h = np.asarray(half_extents, dtype=float)
@@ -425,7 +434,7 @@ class GLRenderer:
                 return self.meshes[body]
             if not file:
                 raise ValueError(f"body {body}: a mesh made from vertices outside Scene.add_mesh, which GL cannot see")
-            return read_obj(Path(file), dims)
+            return _read_obj_once(file, tuple(dims), os.stat(file).st_mtime_ns)
         if kind == pb.GEOM_BOX:
             return box(np.asarray(dims) / 2)
         if kind in (pb.GEOM_CYLINDER, pb.GEOM_CAPSULE):

@@ -6,6 +6,7 @@ state every physics step); nothing here integrates dynamics. World frame w: metr
 A scene renders with PyBullet's TinyRenderer ("tiny") or with OpenGL ("gl", world/gl_renderer.py:
 the same image, drawn by Mesa over EGL); "auto" is gl where this process can make an EGL context.
 """
+import weakref
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -55,6 +56,8 @@ class Scene:
         self.textures: dict[int, Path] = {}
         self.meshes: dict[int, gl_renderer.Geometry] = {}
         self._gl = gl_renderer.GLRenderer(self.client, self.textures, self.meshes) if self.renderer == "gl" else None
+        if self._gl is not None:   # moderngl frees nothing itself: a scene dropped unclosed frees its GL objects
+            weakref.finalize(self, self._gl.release).atexit = False
 
     def close(self) -> None:
         if self._gl is not None:
