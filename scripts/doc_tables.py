@@ -49,7 +49,8 @@ MEANINGS = {
         "latency_s": ("s", "from exposure to delivery to vision"),
         "noise_std": ("grey levels", "Gaussian noise per pixel"),
         "renderer": ("", "tiny: PyBullet's TinyRenderer; gl: OpenGL over EGL, the same image (docs/reference.md); "
-                         "auto: gl where an EGL context can be made, else tiny (said on stderr)"),
+                         "auto: gl where an EGL context can be made, else tiny (said on stderr; "
+                         "$SURGISIM_RENDERER=tiny or gl forces it)"),
     },
     "FixedCamera": {
         "eye_m": ("m", "the held laparoscope's centre, world"),

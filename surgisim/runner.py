@@ -43,7 +43,7 @@ from surgisim.linalg import homogeneous, rpy_matrix
 from surgisim.parts import find_class
 from surgisim.plants.fulcrum import FulcrumPlant
 from surgisim.scenario import Scenario
-from surgisim.world.gl_renderer import GLUnavailable
+from surgisim.world.gl_renderer import RENDERER_VARIABLE, GLUnavailable
 from surgisim.world.lights import Flasher, Placed, add_bright_patch, add_patch, add_specular_highlight
 from surgisim.world.phantom import MovingOrgan, motion_from_section
 from surgisim.world.scene import Lighting, Scene
@@ -155,8 +155,9 @@ class Loop:
         try:
             self.scene = Scene(c.renderer)
         except GLUnavailable as exc:
+            asked = (f"\"auto\" with {RENDERER_VARIABLE}=gl" if c.renderer == "auto" else "\"gl\"")
             raise ScenarioError(f"{sc.source}: camera.renderer: expected a renderer this process can use, got "
-                                f"\"gl\" (no EGL context: {exc}); \"auto\" falls back to tiny") from None
+                                f"{asked} (no EGL context: {exc}); \"auto\" alone falls back to tiny") from None
         self.intrinsics = Intrinsics(c.fx, c.fy, c.cx, c.cy, c.width, c.height)
         self.projection = column_major(gl_projection(self.intrinsics, c.near_m, c.far_m))
         self.lighting = Lighting()

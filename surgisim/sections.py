@@ -52,7 +52,7 @@ class Camera:
     rate_hz: float = num(50.0, lo=0.0, lo_open=True)
     latency_s: float = num(0.02, lo=0.0)
     noise_std: float = num(2.0, lo=0.0)  # grey levels, Gaussian, per pixel
-    renderer: str = choice("tiny", "auto", "gl", "tiny")  # world/scene.py; auto: gl where EGL works
+    renderer: str = choice("auto", "auto", "gl", "tiny")  # world/scene.py; auto: gl where EGL works
 
 
 @dataclass(frozen=True)

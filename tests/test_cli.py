@@ -140,7 +140,7 @@ def test_a_closed_form_task_has_no_snapshot(capsys, tmp_path):
 def test_a_run_shorter_than_the_settling_says_so_at_the_start(capsys):
     assert main(["run", "breathing_laparoscope", "--duration", "0.2", "--no-record"]) == 1
     out, err = capsys.readouterr()
-    assert re.search(r"^renderer +tiny$", out, re.M), out        # a string metric, printed as itself
+    assert re.search(r"^renderer +(tiny|gl)$", out, re.M), out        # a string metric, printed as itself
     settle = settle_s(load("breathing_laparoscope"))   # start + ramp + 3 breaths of its motion
     assert f"note: the run ends at 0.2 s, before the task's settled metrics start ({settle:g} s)" in err, err
     assert settle > 5.0

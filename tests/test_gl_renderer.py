@@ -213,12 +213,30 @@ def test_gl_runs_in_two_processes_give_the_same_metrics(tmp_path):
 
 def test_every_rendered_task_reports_the_renderer_it_used(make_sim):
     """The metric renderer: declared by the eight tasks that render (Loop's) and by no other; a run
-    with the default reports tiny (auto's choice: the fallback test below)."""
+    with the default reports auto's choice (gl where EGL works, tiny otherwise: the tests below)."""
     rendered = [name for name, task in TASKS.items() if issubclass(task.simulation, Loop)]
     assert len(rendered) == 8
     assert all("renderer" in TASKS[name].metrics for name in rendered)
     assert not any("renderer" in task.metrics for name, task in TASKS.items() if name not in rendered)
+    assert make_sim("laparoscope_centering").run(0.04)["renderer"] == gl_renderer.resolve("auto")
+
+
+def test_the_environment_forces_what_auto_resolves_to_and_nothing_else(make_sim, monkeypatch, capsys):
+    """SURGISIM_RENDERER=tiny: a scenario left at auto renders with tiny, one naming gl keeps gl; a
+    value that is neither is a one-line error naming the variable, from `surgisim run` too."""
+    monkeypatch.setenv("SURGISIM_RENDERER", "tiny")
     assert make_sim("laparoscope_centering").run(0.04)["renderer"] == "tiny"
+    assert gl_renderer.resolve("gl") == "gl"
+    monkeypatch.setenv("SURGISIM_RENDERER", "vulkan")
+    from surgisim.errors import ScenarioError
+
+    with pytest.raises(ScenarioError, match=r"^SURGISIM_RENDERER: expected gl or tiny \(or unset\), got 'vulkan'$"):
+        Scene("auto")
+    from surgisim.cli import main
+
+    assert main(["run", "laparoscope_centering", "--duration", "0.04", "--no-record"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and err.endswith("SURGISIM_RENDERER: expected gl or tiny (or unset), got 'vulkan'"), err
 
 
 def test_auto_falls_back_to_tiny_without_egl_and_gl_is_a_one_line_error(monkeypatch, capsys):

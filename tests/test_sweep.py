@@ -19,6 +19,7 @@ from surgisim.errors import ScenarioError
 from surgisim.sweep import parse_grid, parse_seeds, sweep
 from surgisim.sweep.conditions import split_values
 from surgisim.sweep import table
+from surgisim.world.gl_renderer import resolve
 
 HANG_S = 600
 GAINS, SEEDS, DURATION = ("1", "4"), (0, 1), 0.3
@@ -73,7 +74,7 @@ def test_a_sweep_row_has_the_metrics_of_the_matching_run(centering):
         row = rows[gain, seed]
         assert same_metrics(row, metrics) == {}
         assert row["status"] == "failed" and "final_error_px < 0.5" in row["failed"] and row["error"] == ""
-        assert row["wall_s"] > 0 and row["renderer"] == metrics["renderer"] == "tiny"   # a string metric
+        assert row["wall_s"] > 0 and row["renderer"] == metrics["renderer"] == resolve("auto")   # each worker's own: gl where EGL works
     import pyarrow.parquet as pq
 
     parquet = pq.read_table(out / "results.parquet").to_pylist()

@@ -40,6 +40,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from surgisim.errors import ScenarioError
 from surgisim.quiet import quiet_c_output
 
 with quiet_c_output():
@@ -136,11 +137,22 @@ def egl_context():
 _RESOLVED: dict = {}
 
 
+#: Environment variable that makes "auto" resolve to "gl" or "tiny" (a whole test suite or sweep
+#: rerun with one renderer; a machine whose GL misbehaves).
+RENDERER_VARIABLE = "SURGISIM_RENDERER"
+
+
 def resolve(renderer: str) -> str:
-    """"gl" or "tiny" for a [camera] renderer; "auto" is resolved once per process: gl when an EGL
-    context can be made, tiny otherwise, said in one line on stderr."""
+    """"gl" or "tiny" for a [camera] renderer; "auto" is resolved once per process: as
+    $SURGISIM_RENDERER says if it is set, else gl when an EGL context can be made, tiny otherwise,
+    said in one line on stderr. A scenario that names gl or tiny gets it whatever the variable says."""
     if renderer != "auto":
         return renderer
+    forced = os.environ.get(RENDERER_VARIABLE, "")
+    if forced:
+        if forced not in ("gl", "tiny"):
+            raise ScenarioError(f"{RENDERER_VARIABLE}: expected gl or tiny (or unset), got {forced!r}")
+        return forced
     if "auto" not in _RESOLVED:
         try:
             context = egl_context()
