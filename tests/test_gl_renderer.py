@@ -240,7 +240,9 @@ def test_the_environment_forces_what_auto_resolves_to_and_nothing_else(make_sim,
 
 
 def test_auto_falls_back_to_tiny_without_egl_and_gl_is_a_one_line_error(monkeypatch, capsys):
-    """As on a machine without libEGL: the process's context attempt recorded as failed."""
+    """As on a machine without libEGL: the process's context attempt recorded as failed (and no
+    SURGISIM_RENDERER to decide for auto)."""
+    monkeypatch.delenv("SURGISIM_RENDERER", raising=False)
     monkeypatch.setattr(gl_renderer, "_CONTEXT", {"error": "OSError: libEGL.so.1: cannot open shared object file"})
     monkeypatch.setattr(gl_renderer, "_RESOLVED", {})
     scene = Scene("auto")
