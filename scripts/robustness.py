@@ -61,12 +61,13 @@ def machine() -> str:
 
 
 def commit() -> str:
-    """The checkout's commit, '+ changes' when the work tree differs; 'unknown' outside git."""
+    """The checkout's commit, '+ changes' when the work tree differs (ROBUSTNESS.md, which the
+    studies write, aside); 'unknown' outside git."""
     def git(*args):
         return subprocess.run(["git", "-C", str(ROOT), *args], capture_output=True, text=True).stdout.strip()
 
     head = git("rev-parse", "--short", "HEAD")
-    return (head + (" + changes" if git("status", "--porcelain", "--untracked-files=no") else "")) if head else "unknown"
+    return (head + (" + changes" if git("status", "--porcelain", "--untracked-files=no", "--", ".", f":!{DOC.name}") else "")) if head else "unknown"
 
 
 def block(name: str, command: str, table: str, description: str) -> str:
