@@ -91,7 +91,7 @@ class Marker:
     def __init__(self, scene: Scene, shape: str, size: tuple, rgba: tuple):
         self.scene, self.rgba = scene, np.array(rgba)
         self.body = scene.add_marker(shape, size, rgba)
-        self.level = 1.0
+        self.level = 1.0      # the level its colour is set for (hiding it keeps the colour)
 
     def show(self, wMb: np.ndarray, level: float) -> None:
         """Place the light at wMb, on for this fraction of the exposure (<= 1e-9: hidden)."""
@@ -102,7 +102,7 @@ class Marker:
             if level != self.level:
                 scale = self.DIM_FLOOR + (1.0 - self.DIM_FLOOR) * level
                 self.scene.client.changeVisualShape(self.body, -1, rgbaColor=[*(self.rgba[:3] * scale), 1.0])
-        self.level = level
+                self.level = level
 
 
 @dataclass(frozen=True)
