@@ -225,7 +225,9 @@ def test_the_environment_forces_what_auto_resolves_to_and_nothing_else(make_sim,
     """SURGISIM_RENDERER=tiny: a scenario left at auto renders with tiny, one naming gl keeps gl; a
     value that is neither is a one-line error naming the variable, from `surgisim run` too."""
     monkeypatch.setenv("SURGISIM_RENDERER", "tiny")
+    monkeypatch.setattr(gl_renderer, "_RESOLVED", {})
     assert make_sim("laparoscope_centering").run(0.04)["renderer"] == "tiny"
+    assert capsys.readouterr().err == "surgisim: renderer tiny (SURGISIM_RENDERER=tiny)\n"   # said once
     assert gl_renderer.resolve("gl") == "gl"
     monkeypatch.setenv("SURGISIM_RENDERER", "vulkan")
     from surgisim.errors import ScenarioError

@@ -145,13 +145,16 @@ RENDERER_VARIABLE = "SURGISIM_RENDERER"
 def resolve(renderer: str) -> str:
     """"gl" or "tiny" for a [camera] renderer; "auto" is resolved once per process: as
     $SURGISIM_RENDERER says if it is set, else gl when an EGL context can be made, tiny otherwise,
-    said in one line on stderr. A scenario that names gl or tiny gets it whatever the variable says."""
+    said in one line on stderr (once per process). A scenario that names gl or tiny gets it whatever the variable says."""
     if renderer != "auto":
         return renderer
     forced = os.environ.get(RENDERER_VARIABLE, "")
     if forced:
         if forced not in ("gl", "tiny"):
             raise ScenarioError(f"{RENDERER_VARIABLE}: expected gl or tiny (or unset), got {forced!r}")
+        if forced not in _RESOLVED:
+            _RESOLVED[forced] = forced
+            print(f"surgisim: renderer {forced} ({RENDERER_VARIABLE}={forced})", file=sys.stderr)
         return forced
     if "auto" not in _RESOLVED:
         try:
