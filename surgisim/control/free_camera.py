@@ -8,7 +8,9 @@ is the k at which the error first meets the threshold, as ViSP prints it.
 
 L is the current points' interaction matrix with their exact depths ("current"), the desired
 image's, computed once beforehand ("desired"; seed 004, "First order approximation": L_F can be
-computed beforehand), or their mean; its pseudo-inverse or its transpose. delay holds each command back that many sampling periods before it acts,
+computed beforehand), or their mean; its pseudo-inverse (singular values below rcond times the largest dropped, ViSP's 1e-6 by
+default) or its transpose. The twist can be saturated as vpSimulatorCamera does (control/law.py
+saturate_twist; off by default). delay holds each command back that many sampling periods before it acts,
 the one-frame delay of seed 004's discrete-time 2D loop (section 3.1.3).
 """
 from collections import deque
@@ -17,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from surgisim.control.law import INVERSES, SmoothStart
+from surgisim.control.law import INVERSES, SmoothStart, pinv, saturate_twist
 from surgisim.features.point import interaction_normalized
 
 INTERACTIONS = ("current", "desired", "mean")
@@ -27,7 +29,7 @@ INTERACTIONS = ("current", "desired", "mean")
 class PointsServoResult:
     iterations: int | None        # None: no convergence within max_iterations
     errors: np.ndarray            # (k, 2n) feature errors per iteration (normalized coordinates)
-    velocities: np.ndarray        # (k, 6) camera twists [v; w] commanded, m/s and rad/s
+    velocities: np.ndarray        # (k, 6) camera twists [v; w] commanded (after saturation), m/s and rad/s
     cMo: list                     # camera pose (object in camera frame) per iteration, pin.SE3
 
 
@@ -48,12 +50,15 @@ def points_interaction(cP: np.ndarray) -> np.ndarray:
 
 def servo_points(oP: np.ndarray, cMo: pin.SE3, cdMo: pin.SE3, gain, dt: float = 0.04,
                  stop_sse: float = 1e-4, max_iterations: int = 5000, interaction: str = "current",
-                 delay: int = 0, inverse: str = "pinv", smooth_start: SmoothStart | None = None) -> PointsServoResult:
+                 delay: int = 0, inverse: str = "pinv", smooth_start: SmoothStart | None = None,
+                 rcond: float | None = 1e-6, max_speed: float = 0.0, max_rate: float = 0.0) -> PointsServoResult:
     """Servo the camera from cMo until the points' image matches their image from cdMo.
 
     gain: a function of e1 = L^+ e (control/gains.py). interaction: L at the "current" points,
     the "desired" ones, or their "mean" (Malis's choice). inverse: "pinv", or "transpose"
-    (e1 = L^T e). smooth_start: ViSP's fade of the initial velocity (control/law.py). Stops early
+    (e1 = L^T e). smooth_start: ViSP's fade of the initial velocity (control/law.py). rcond: the
+    pseudo-inverse's relative singular-value cut-off (None: numpy's default). max_speed (m/s),
+    max_rate (rad/s): vpSimulatorCamera's whole-twist saturation per component (0: none). Stops early
     (iterations None) if a point gets behind the camera.
     """
     if interaction not in INTERACTIONS or inverse not in INVERSES:
@@ -64,7 +69,7 @@ def servo_points(oP: np.ndarray, cMo: pin.SE3, cdMo: pin.SE3, gain, dt: float = 
     L_star = points_interaction(cdP)
     pending = deque([np.zeros(6)] * delay)
     errors, velocities, poses = [], [], []
-    v0 = None
+    v0 = gain0 = None
     for k in range(max_iterations):
         cP = camera_points(cMo, oP)
         if np.any(cP[:, 2] <= 0):
@@ -72,11 +77,14 @@ def servo_points(oP: np.ndarray, cMo: pin.SE3, cdMo: pin.SE3, gain, dt: float = 
         e = image_points(cP) - s_star
         L = {"current": lambda: points_interaction(cP), "desired": lambda: L_star,
              "mean": lambda: 0.5 * (points_interaction(cP) + L_star)}[interaction]()
-        e1 = L.T @ e if inverse == "transpose" else np.linalg.pinv(L) @ e
-        v = -gain(e1) * e1
+        e1 = L.T @ e if inverse == "transpose" else pinv(L, rcond) @ e
+        g = gain(e1)
+        v = -g * e1
         if smooth_start is not None:
-            v0 = v if v0 is None else v0
-            v = smooth_start(v, v0, k * dt)
+            if v0 is None:
+                v0, gain0 = v, g
+            v = smooth_start(v, v0, k * dt, g, gain0)
+        v = saturate_twist(v, max_speed, max_rate)
         errors.append(e)
         velocities.append(v)
         poses.append(cMo)
