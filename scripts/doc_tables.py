@@ -253,6 +253,12 @@ MEANINGS = {
         "constant_gain": ("1/s", "the constant gain"),
         "adaptive_gain": ("1/s, 1/s, 1/s", "ViSP's adaptive gain: lambda(0), lambda(inf), slope at 0"),
         "best_gain_max": ("1/s", "candidate caps of the speed-capped gain"),
+        "interaction": ("", "L at the current points, the desired ones or their mean (vpServo's CURRENT, DESIRED, MEAN)"),
+        "pinv_rcond": ("", "pseudo-inverse cut-off: singular values below this times the largest are dropped (vpServo's 1e-6; 0: keep every nonzero one)"),
+        "max_speed_mps": ("m/s", "twist saturation: the whole twist scaled down when a translation component exceeds this (vpSimulatorCamera: 1; 0: none)"),
+        "max_rate_degps": ("deg/s", "the same for a rotation component (vpSimulatorCamera: 90; 0: none)"),
+        "smooth_start_mu": ("1/s", "smooth start: the initial command faded out as exp(-mu t) (0: off)"),
+        "smooth_start_form": ("", "initial: minus the initial command; visp: vpServo's formula, the initial term at the current gain"),
     },
     "DelayLoop": {
         "period_s": ("s", "sampling period"),

@@ -106,3 +106,81 @@ def test_smooth_start_begins_at_rest_and_still_converges():
     smooth = servo_points(SQUARE, cMo, cdMo, ConstantGain(0.5), smooth_start=SmoothStart(mu=4.0))
     assert np.abs(smooth.velocities[0]).max() == 0.0 < np.abs(plain.velocities[0]).max()
     assert smooth.iterations is not None and abs(smooth.iterations - plain.iterations) < 0.1 * plain.iterations
+
+
+# ViSP 3.5 parity (DESIGN.md): from the goal turned by 180 degrees about the optical axis, at 0.75 m.
+HALF_TURN = pin.SE3(pin.exp3(np.array([0.0, 0.0, np.pi])), np.zeros(3)) * cdMo
+VISP_CAMERA = {"max_speed": 1.0, "max_rate": np.radians(90.0)}  # vpSimulatorCamera's saturation
+
+
+def test_saturate_twist_scales_the_whole_twist_and_keeps_its_direction():
+    from surgisim.control.law import saturate_twist
+
+    v = np.array([2.0, -0.5, 0.1, 0.0, np.radians(180.0), 0.2])
+    out = saturate_twist(v, 1.0, np.radians(90.0))
+    assert np.allclose(out, 0.5 * v)  # both limits exceeded 2x: the smaller factor, 0.5
+    assert np.array_equal(saturate_twist(v), v) and np.array_equal(saturate_twist(0.1 * v, 1.0, 1.0), 0.1 * v)
+
+
+@pytest.mark.parametrize("gain, visp_iterations", [(ConstantGain(0.5), 264), (AdaptiveGain(4.0, 0.4, 30.0), 167)])
+def test_half_turn_with_L_mean_converges_with_visp_cutoff_and_saturation(gain, visp_iterations):
+    """L mean at 180 degrees has two exactly null singular values (vz and wz cancel between the
+    current and desired points); numpy's default pinv inverts their rounding noise (1e-16) into a
+    1e13 m/s command. ViSP's 1e-6 cut-off drops them; the camera leaves the symmetric start as
+    rounding breaks it, and vpSimulatorCamera's saturation bounds the escape (without it the
+    cut-off alone still runs away, to 1e4 m/s)."""
+    wild = servo_points(SQUARE, HALF_TURN, cdMo, gain, interaction="mean", rcond=None, max_iterations=400)
+    assert wild.iterations is None and np.abs(wild.velocities).max() > 1e9
+    result = servo_points(SQUARE, HALF_TURN, cdMo, gain, interaction="mean", rcond=1e-6, max_iterations=2000,
+                          **VISP_CAMERA)
+    assert result.iterations is not None and abs(result.iterations - visp_iterations) <= 5, result.iterations
+    assert np.abs(result.velocities[:, :3]).max() <= 1.0 + 1e-12
+    assert np.abs(result.velocities[:, 3:]).max() <= np.radians(90.0) + 1e-12
+
+
+def test_half_turn_with_L_current_retreats_at_the_saturated_speed_as_visp():
+    """L current at 180 degrees sees only a scale error: the camera backs away along its axis, the
+    points shrink to the centre and the error norm |s - s*| tends to |s*| = 0.3771 from above.
+    vpSimulatorCamera caps the retreat at 1 m/s: after 5000 iterations (200 s) ViSP is at 201 m
+    with the error levelled off at 0.3785 (the norm, not the sum of squares: that is 0.1433)."""
+    result = servo_points(SQUARE, HALF_TURN, cdMo, ConstantGain(0.5), max_iterations=5001, **VISP_CAMERA)
+    norms = np.linalg.norm(result.errors, axis=1)
+    assert result.iterations is None
+    assert abs(result.cMo[5000].translation[2] - 201.0) < 1.0
+    assert abs(norms[5000] - 0.3785) < 1e-3, norms[5000]
+    assert 0 < norms[4000] - norms[5000] < 1e-3  # levelled off, still decreasing
+    assert np.allclose(result.velocities[1000:, 2], -1.0)  # the retreat at the speed limit
+
+
+@pytest.mark.parametrize("form", ["initial", "visp"])
+def test_continuous_gain_matches_visp_in_both_forms(form):
+    """ViSP's continuous gain (adaptive 4, 0.4, 30 with mu 4): 98 / 108 / 103 iterations for L
+    current / desired / mean; surgisim's form (the initial command at the initial gain) and
+    vpServo's (the initial term at the current gain) give the same counts, trajectories apart."""
+    from surgisim.control.law import SmoothStart
+
+    counts = [servo_points(SQUARE, cMo, cdMo, AdaptiveGain(4.0, 0.4, 30.0), interaction=at,
+                           smooth_start=SmoothStart(4.0, form)).iterations for at in ("current", "desired", "mean")]
+    assert counts == [98, 108, 103]
+
+
+def test_visp_options_through_the_scenario():
+    """The [servo] keys: the shipped scenario keeps ViSP's 191 / 91 with the 1e-6 cut-off; the
+    half turn with L mean and ViSP's camera limits; the continuous gain in ViSP's form."""
+    half_turn = ("start.xyz_m=[0.0, 0.0, 0.75]", "start.thetau_deg=[0.0, 0.0, 180.0]", 'servo.interaction="mean"',
+                 "servo.max_speed_mps=1.0", "servo.max_rate_degps=90.0")
+    metrics = make_simulation(load("visp_four_points", half_turn)).run()
+    assert abs(metrics["iterations_constant"] - 264) <= 5 and abs(metrics["iterations_adaptive"] - 167) <= 5, metrics
+    smooth = ("servo.smooth_start_mu=4.0", 'servo.smooth_start_form="visp"')
+    assert make_simulation(load("visp_four_points", smooth)).run()["iterations_adaptive"] == 98
+
+
+@pytest.mark.parametrize("override, message", [
+    ("servo.pinv_rcond=2.0", "servo.pinv_rcond: expected a finite number >= 0 and <= 1"),
+    ("servo.max_speed_mps=-1.0", "servo.max_speed_mps: expected a finite number >= 0"),
+    ('servo.smooth_start_form="vpServo"', "servo.smooth_start_form: expected one of 'initial', 'visp'"),
+    ('servo.interaction="both"', "servo.interaction: expected one of 'current', 'desired', 'mean'"),
+])
+def test_visp_option_errors_name_the_file_and_key(override, message):
+    with pytest.raises(ScenarioError, match=r"visp_four_points\.toml: " + message):
+        load("visp_four_points", (override,))

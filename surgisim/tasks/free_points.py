@@ -22,10 +22,11 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from surgisim.control.free_camera import PointsServoResult, servo_points
+from surgisim.control.free_camera import INTERACTIONS, PointsServoResult, servo_points
 from surgisim.control.gains import AdaptiveGain, ConstantGain, SpeedCappedGain
+from surgisim.control.law import SMOOTH_START_FORMS, SmoothStart
 from surgisim.errors import ScenarioError
-from surgisim.fields import integer, num, rows, vector
+from surgisim.fields import choice, integer, num, rows, vector
 from surgisim.metrics import max_overshoot_ratio
 from surgisim.runner import reported
 from surgisim.scenario import Scenario
@@ -57,7 +58,15 @@ class GainSchedules:
     ViSP's adaptive [lambda(0), lambda(inf), slope at 0], and the best of the speed-capped gains
     (control/gains.py SpeedCappedGain) with the caps the adaptive run reaches, over the candidate
     best_gain_max values (1/s; each at most 1 / period_s, past which the discrete error would
-    change sign every step)."""
+    change sign every step).
+
+    ViSP parity (ViSP 3.5, vpServo + vpSimulatorCamera), for every run: interaction chooses L
+    (current, desired, mean); pinv_rcond is the pseudo-inverse's relative singular-value cut-off
+    (vpServo's 1e-6; 0 keeps every nonzero one); max_speed_mps (m/s) and max_rate_degps (deg/s,
+    per component) saturate the camera twist as a whole as vpSimulatorCamera does (ViSP's 1 and
+    90; 0: none); smooth_start_mu (1/s, 0: off) fades the initial command out, with
+    smooth_start_form "initial" (minus the initial command) or "visp" (vpServo's formula, the
+    initial term at the current gain; control/law.py SmoothStart)."""
 
     period_s: float = num(0.04, lo=0.0, lo_open=True)
     stop_sse: float = num(1e-4, lo=0.0, lo_open=True)
@@ -65,6 +74,12 @@ class GainSchedules:
     constant_gain: float = num(0.5, lo=0.0, lo_open=True)
     adaptive_gain: tuple = vector([4.0, 0.4, 30.0], n=3, lo=0.0)
     best_gain_max: tuple = vector([1.0, 2.0, 4.0, 6.0, 8.0, 12.0, 16.0, 20.0, 25.0], lo=0.0)
+    interaction: str = choice("current", *INTERACTIONS)
+    pinv_rcond: float = num(1e-6, lo=0.0, hi=1.0)
+    max_speed_mps: float = num(0.0, lo=0.0)
+    max_rate_degps: float = num(0.0, lo=0.0)
+    smooth_start_mu: float = num(0.0, lo=0.0)
+    smooth_start_form: str = choice("initial", *SMOOTH_START_FORMS)
 
 
 @dataclass(frozen=True)
@@ -165,7 +180,10 @@ class _FreePointsTask:
 class VispFourPoints(_FreePointsTask):
     def servo(self, gain) -> PointsServoResult:
         s = self.scenario.servo
-        return servo_points(self.oP, self.cMo, self.cdMo, gain, s.period_s, s.stop_sse, s.max_iterations)
+        smooth = SmoothStart(s.smooth_start_mu, s.smooth_start_form) if s.smooth_start_mu > 0 else None
+        return servo_points(self.oP, self.cMo, self.cdMo, gain, s.period_s, s.stop_sse, s.max_iterations,
+                            interaction=s.interaction, smooth_start=smooth, rcond=s.pinv_rcond,
+                            max_speed=s.max_speed_mps, max_rate=math.radians(s.max_rate_degps))
 
     def compute(self, progress) -> dict:
         s = self.scenario.servo
