@@ -110,6 +110,10 @@ def test_smooth_start_begins_at_rest_and_still_converges():
 
 # ViSP 3.5 parity (DESIGN.md): from the goal turned by 180 degrees about the optical axis, at 0.75 m.
 HALF_TURN = pin.SE3(pin.exp3(np.array([0.0, 0.0, np.pi])), np.zeros(3)) * cdMo
+# The same, tilted by 1e-13 rad: L mean's escape from the symmetric start then starts from this
+# tilt, not from the machine's rounding (measured here: rounding alone 267 / 167 iterations,
+# tilts of 1e-15, 1e-13, 1e-11, 1e-9 rad 265, 260, 254, 250 / 167, 165, 165, 165).
+TILTED_HALF_TURN = pin.SE3(pin.exp3(np.array([0.0, 1e-13, np.pi])), np.zeros(3)) * cdMo
 VISP_CAMERA = {"max_speed": 1.0, "max_rate": np.radians(90.0)}  # vpSimulatorCamera's saturation
 
 
@@ -126,12 +130,13 @@ def test_saturate_twist_scales_the_whole_twist_and_keeps_its_direction():
 def test_half_turn_with_L_mean_converges_with_visp_cutoff_and_saturation(gain, visp_iterations):
     """L mean at 180 degrees has two exactly null singular values (vz and wz cancel between the
     current and desired points); numpy's default pinv inverts their rounding noise (1e-16) into a
-    1e13 m/s command. ViSP's 1e-6 cut-off drops them; the camera leaves the symmetric start as
+    1e13 m/s command (here the tilt's, 1e-13). ViSP's 1e-6 cut-off drops them; the camera leaves the symmetric start as
     rounding breaks it, and vpSimulatorCamera's saturation bounds the escape (without it the
-    cut-off alone still runs away, to 1e4 m/s)."""
-    wild = servo_points(SQUARE, HALF_TURN, cdMo, gain, interaction="mean", rcond=None, max_iterations=400)
+    cut-off alone still runs away, to 1e4 m/s). Started tilted by 1e-13 rad so that the count does
+    not hang on the machine's rounding (ViSP's own 264 did, on its machine)."""
+    wild = servo_points(SQUARE, TILTED_HALF_TURN, cdMo, gain, interaction="mean", rcond=None, max_iterations=400)
     assert wild.iterations is None and np.abs(wild.velocities).max() > 1e9
-    result = servo_points(SQUARE, HALF_TURN, cdMo, gain, interaction="mean", rcond=1e-6, max_iterations=2000,
+    result = servo_points(SQUARE, TILTED_HALF_TURN, cdMo, gain, interaction="mean", rcond=1e-6, max_iterations=2000,
                           **VISP_CAMERA)
     assert result.iterations is not None and abs(result.iterations - visp_iterations) <= 5, result.iterations
     assert np.abs(result.velocities[:, :3]).max() <= 1.0 + 1e-12
@@ -167,7 +172,7 @@ def test_continuous_gain_matches_visp_in_both_forms(form):
 def test_visp_options_through_the_scenario():
     """The [servo] keys: the shipped scenario keeps ViSP's 191 / 91 with the 1e-6 cut-off; the
     half turn with L mean and ViSP's camera limits; the continuous gain in ViSP's form."""
-    half_turn = ("start.xyz_m=[0.0, 0.0, 0.75]", "start.thetau_deg=[0.0, 0.0, 180.0]", 'servo.interaction="mean"',
+    half_turn = ("start.xyz_m=[0.0, 0.0, 0.75]", "start.thetau_deg=[0.0, 6e-12, 180.0]", 'servo.interaction="mean"',
                  "servo.max_speed_mps=1.0", "servo.max_rate_degps=90.0")
     metrics = make_simulation(load("visp_four_points", half_turn)).run()
     assert abs(metrics["iterations_constant"] - 264) <= 5 and abs(metrics["iterations_adaptive"] - 167) <= 5, metrics

@@ -50,6 +50,8 @@ def saturate_twist(v: np.ndarray, max_speed: float = 0.0, max_rate: float = 0.0)
     if not over.any():
         return v
     return v * float(np.min(limits[over] / np.abs(v[over])))
+
+
 INTERACTIONS = ("current", "desired", "mean")
 
 
