@@ -54,6 +54,9 @@ def check_loop(where: str, s) -> None:
     if s.run.duration_s <= s.camera.latency_s:
         raise ScenarioError(f"{where}: run.duration_s: expected more than camera.latency_s ({s.camera.latency_s:g} s) "
                             f"so that a frame reaches vision, got {s.run.duration_s:g}")
+    if s.controller.compute_delay_s >= s.run.duration_s:
+        raise ScenarioError(f"{where}: controller.compute_delay_s: expected less than run.duration_s "
+                            f"({s.run.duration_s:g} s) so that a command acts, got {s.controller.compute_delay_s:g}")
     if getattr(s.vision, "max_area_px", 1) < getattr(s.vision, "min_area_px", 0):   # the perception's keys
         raise ScenarioError(f"{where}: vision.max_area_px: expected an integer >= vision.min_area_px "
                             f"({s.vision.min_area_px}), got {s.vision.max_area_px}")

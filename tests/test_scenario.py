@@ -250,3 +250,17 @@ def test_a_focal_length_the_renderer_cannot_rasterise_is_refused():
     # was loaded, then the first frame never finished rendering (PyBullet's tiny renderer, fx >= 1e9)
     message = error_of("laparoscope_centering", ("camera.fx=1e9",))
     assert "camera.fx: expected a finite number > 0 and <= 1e+06, got 1000000000.0" in message
+
+
+@pytest.mark.parametrize("scenario, override, fragment", [
+    # each was loaded, then raised inside the run (OverflowError in a deque's length, AxisError)
+    ("breathing_laparoscope", "controller.compute_delay_s=1e30",
+     "controller.compute_delay_s: expected less than run.duration_s (26 s) so that a command acts, got 1e+30"),
+    ("laparoscope_centering", "controller.compute_delay_s=5.0",
+     "controller.compute_delay_s: expected less than run.duration_s (5 s)"),
+    ("endoscope_breathing", "controller.period_max_s=1e30", "controller.period_max_s: expected a finite number > 0 and <= 60"),
+    ("discrete_delay", "start.xyz_m=[1e30, 0, 1]", "start.xyz_m: expected a list of 3 finite numbers, each >= -1000"),
+    ("visp_four_points", "start.thetau_deg=[1e30, 0, 0]", "start.thetau_deg: expected a list of 3 finite numbers"),
+])
+def test_values_that_broke_a_run_are_refused_when_loaded(scenario, override, fragment):
+    assert fragment in error_of(scenario, (override,))

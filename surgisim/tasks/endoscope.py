@@ -97,8 +97,8 @@ class EndoscopeController(Timing):
     q_taps: int = integer(7, lo=1)
     lead_frames: int = integer(7, lo=0)            # the repetitive learning's phase advance, control periods
     breathing_hz: float = num(0.3, lo=0.0, lo_open=True)
-    period_min_s: float = num(2.0, lo=0.0, lo_open=True)
-    period_max_s: float = num(6.0, lo=0.0, lo_open=True)
+    period_min_s: float = num(2.0, lo=0.0, lo_open=True, hi=60.0)   # breaths of at most a minute
+    period_max_s: float = num(6.0, lo=0.0, lo_open=True, hi=60.0)
     backlash_compensation: str = choice("on", "on", "off")
     backlash_rad: float = num(0.05, lo=0.0)
     identify_preload_rad: float = num(0.04, lo=0.0)

@@ -46,10 +46,11 @@ class PointTarget:
 @dataclass(frozen=True)
 class ObjectPose:
     """The object's pose in the camera frame, cMo: translation (m) and theta-u rotation vector
-    (degrees), as ViSP's vpHomogeneousMatrix(tx, ty, tz, tux, tuy, tuz)."""
+    (degrees), as ViSP's vpHomogeneousMatrix(tx, ty, tz, tux, tuy, tuz); the object within 1 km of
+    the camera (farther, its image is below a float's resolution)."""
 
-    xyz_m: tuple = vector([0.0, 0.0, 0.75], n=3)
-    thetau_deg: tuple = vector([0.0, 0.0, 0.0], n=3)
+    xyz_m: tuple = vector([0.0, 0.0, 0.75], n=3, lo=-1e3, hi=1e3)
+    thetau_deg: tuple = vector([0.0, 0.0, 0.0], n=3, lo=-1e4, hi=1e4)
 
 
 @dataclass(frozen=True)
