@@ -94,3 +94,15 @@ def test_null_space_law_rolls_the_scope_without_moving_the_centred_point():
         errors.append(np.hypot(x, y))
     assert errors[-1] < 1e-4                               # centred ...
     assert abs(q[3] - Q_START[3]) > 0.5                    # ... while the roll travelled (0.3 rad/s x 6 s)
+
+
+def test_the_pseudo_inverse_drops_a_direction_below_vpservos_cut_off():
+    """A task Jacobian with one singular value 1e-9 of the other: numpy's default pseudo-inverse
+    turns a unit error along it into a 1e9 command; with vpServo's 1e-6 cut-off (the laws'
+    default) that direction gets none and the other is served as before."""
+    from surgisim.control.law import servo_velocity
+
+    J = np.diag([1.0, 1e-9])
+    e = np.array([0.5, 1.0])
+    assert np.allclose(servo_velocity(e, J, 1.0, rcond=None), [-0.5, -1e9])
+    assert np.allclose(servo_velocity(e, J, 1.0), [-0.5, 0.0], atol=1e-12)

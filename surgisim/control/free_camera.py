@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from surgisim.control.law import INVERSES, SmoothStart, pinv, saturate_twist
+from surgisim.control.law import INVERSES, PINV_RCOND, SmoothStart, pinv, saturate_twist
 from surgisim.features.point import interaction_normalized
 
 INTERACTIONS = ("current", "desired", "mean")
@@ -51,7 +51,7 @@ def points_interaction(cP: np.ndarray) -> np.ndarray:
 def servo_points(oP: np.ndarray, cMo: pin.SE3, cdMo: pin.SE3, gain, dt: float = 0.04,
                  stop_sse: float = 1e-4, max_iterations: int = 5000, interaction: str = "current",
                  delay: int = 0, inverse: str = "pinv", smooth_start: SmoothStart | None = None,
-                 rcond: float | None = 1e-6, max_speed: float = 0.0, max_rate: float = 0.0) -> PointsServoResult:
+                 rcond: float | None = PINV_RCOND, max_speed: float = 0.0, max_rate: float = 0.0) -> PointsServoResult:
     """Servo the camera from cMo until the points' image matches their image from cdMo.
 
     gain: a function of e1 = L^+ e (control/gains.py). interaction: L at the "current" points,

@@ -31,6 +31,10 @@ SMOOTH_START_FORMS = ("initial", "visp")
 VISP_MAX_SPEED_MPS, VISP_MAX_RATE_DEGPS = 1.0, 90.0
 
 
+#: vpServo's pseudo-inverse cut-off (vpServo::setPseudoInverseThreshold's default), relative.
+PINV_RCOND = 1e-6
+
+
 def pinv(J: np.ndarray, rcond: float | None = None) -> np.ndarray:
     """Moore-Penrose pseudo-inverse keeping the singular values above rcond times the largest
     (ViSP's vpMatrix::pseudoInverse(svThreshold), vpServo's default 1e-6); rcond None: numpy's
@@ -76,9 +80,9 @@ def actuated(L: np.ndarray, H: np.ndarray | None) -> np.ndarray:
 
 
 def servo_velocity(e: np.ndarray, L: np.ndarray, gain: float, H: np.ndarray | None = None,
-                   inverse: str = "pinv") -> np.ndarray:
-    """u = -gain (L H)^+ e; -gain (L H)^T e with inverse="transpose"; the damped inverse with
-    inverse="damped"."""
+                   inverse: str = "pinv", rcond: float | None = PINV_RCOND) -> np.ndarray:
+    """u = -gain (L H)^+ e, the pseudo-inverse with vpServo's relative cut-off rcond (pinv);
+    -gain (L H)^T e with inverse="transpose"; the damped inverse with inverse="damped"."""
     J = actuated(L, H)
     if inverse == "transpose":
         return -gain * J.T @ e
@@ -86,7 +90,7 @@ def servo_velocity(e: np.ndarray, L: np.ndarray, gain: float, H: np.ndarray | No
         return -gain * damped_pinv(J) @ e
     if inverse != "pinv":
         raise ValueError(f"inverse: expected one of {INVERSES}, got {inverse!r}")
-    return -gain * np.linalg.pinv(J) @ e
+    return -gain * pinv(J, rcond) @ e
 
 
 @dataclass(frozen=True)
