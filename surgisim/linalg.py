@@ -1,4 +1,6 @@
 """Small linear-algebra helpers shared by kinematics and control."""
+import math
+
 import numpy as np
 import pinocchio as pin
 
@@ -21,6 +23,20 @@ def damped_pinv(J: np.ndarray, eps: float = 1e-2, mu_max: float = 1e-1) -> np.nd
 def cross3(a, b) -> np.ndarray:
     """a x b of two 3-vectors (numpy.cross is about 10x slower on them: it runs in every frame's lights)."""
     return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
+def norm3(v: np.ndarray) -> float:
+    """np.linalg.norm of a 3-vector, the same bits, without its per-call overhead (lights are
+    posed every frame)."""
+    return math.sqrt(v @ v)
+
+
+def frame(x, y, z, origin) -> np.ndarray:
+    """4x4 transform whose rotation has columns x, y, z, its translation origin (homogeneous
+    without np.column_stack's overhead)."""
+    M = np.eye(4)
+    M[:3, 0], M[:3, 1], M[:3, 2], M[:3, 3] = x, y, z, origin
+    return M
 
 
 def homogeneous(R: np.ndarray, t) -> np.ndarray:

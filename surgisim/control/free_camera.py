@@ -19,10 +19,8 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from surgisim.control.law import INVERSES, PINV_RCOND, SmoothStart, pinv, saturate_twist
+from surgisim.control.law import INTERACTIONS, INVERSES, PINV_RCOND, SmoothStart, pinv, saturate_twist
 from surgisim.features.point import interaction_normalized
-
-INTERACTIONS = ("current", "desired", "mean")
 
 
 @dataclass(frozen=True)

@@ -10,12 +10,11 @@ shapes that a plain threshold would pick too: a specular streak is long and thin
 rejects it); a pale patch is static and a flasher keeps its own clock (the blink filter rejects
 them).
 """
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from surgisim.linalg import cross3, homogeneous
+from surgisim.linalg import cross3, frame, homogeneous, norm3
 from surgisim.world.scene import Scene
 
 SPOT_RGBA = (0.9, 1.0, 0.9, 1.0)
@@ -27,23 +26,15 @@ _AWAY = homogeneous(np.eye(3), [0.0, 0.0, -10.0])
 CLEARANCE = 5e-5
 
 
-def _norm(v: np.ndarray) -> float:
-    """np.linalg.norm of a 3-vector, the same bits, without its per-call overhead (lights are posed
-    every frame)."""
-    return math.sqrt(v @ v)
-
-
 def surface_frame(point: np.ndarray, normal: np.ndarray, heading: np.ndarray, lift: float = CLEARANCE) -> np.ndarray:
     """Pose whose z is the surface normal, x the heading projected on the tangent plane, origin
     lifted by `lift` along the normal."""
-    z = normal / _norm(normal)
+    z = normal / norm3(normal)
     x = heading - (heading @ z) * z
-    if _norm(x) < 1e-9:
+    if norm3(x) < 1e-9:
         x = cross3(z, [0.0, 1.0, 0.0])
-    x = x / _norm(x)
-    M = np.eye(4)
-    M[:3, 0], M[:3, 1], M[:3, 2], M[:3, 3] = x, cross3(z, x), z, point + lift * z
-    return M
+    x = x / norm3(x)
+    return frame(x, cross3(z, x), z, point + lift * z)
 
 
 _RIM = np.linspace(0.0, 2 * np.pi, 12, endpoint=False)
@@ -54,12 +45,11 @@ def clearing_lifts(scene: Scene, poses: list, radii: list) -> list[float]:
     """Lift (m) for each disc, of radius radii[k] posed by poses[k] on a surface, that puts it
     above the surface everywhere under its rim: the highest surface point under 12 points of the
     rim, plus the clearance. One batch of ray casts for all discs."""
-    rims = [wMs[:3, 3] + r * (np.outer(_RIM_COS, wMs[:3, 0]) + np.outer(_RIM_SIN, wMs[:3, 1]))
-            for wMs, r in zip(poses, radii)]
-    starts = np.concatenate([rim + 0.005 * wMs[:3, 2] for rim, wMs in zip(rims, poses)])
-    ends = np.concatenate([rim - 0.005 * wMs[:3, 2] for rim, wMs in zip(rims, poses)])
-    hits, _ = scene.ray_cast_batch(starts, ends)
     n = len(_RIM)
+    rims = np.concatenate([wMs[:3, 3] + r * (np.outer(_RIM_COS, wMs[:3, 0]) + np.outer(_RIM_SIN, wMs[:3, 1]))
+                           for wMs, r in zip(poses, radii)])
+    normals = np.repeat([wMs[:3, 2] for wMs in poses], n, axis=0)
+    hits, _ = scene.ray_cast_batch(rims + 0.005 * normals, rims - 0.005 * normals)
     return [CLEARANCE + max(0.0, float(np.nanmax((hits[k * n:(k + 1) * n] - wMs[:3, 3]) @ wMs[:3, 2], initial=0.0)))
             for k, wMs in enumerate(poses)]
 
@@ -68,14 +58,12 @@ def billboard(p: np.ndarray, eye: np.ndarray, axis: np.ndarray, clearance: float
     """Pose of a disc that shows a glowing ball at p on an instrument's axis to a camera at eye: it
     faces the camera (z towards it) and is moved along the line of sight until it clears a shaft
     of radius clearance minus the disc's radius, so it projects where p does."""
-    towards = (eye - p) / _norm(eye - p)
-    sin_view = max(_norm(cross3(towards, axis)), 0.2)
+    towards = (eye - p) / norm3(eye - p)
+    sin_view = max(norm3(cross3(towards, axis)), 0.2)
     centre = p + (clearance / sin_view + 5e-4) * towards
     x = cross3([0.0, 0.0, 1.0], towards)
-    x = x / _norm(x) if _norm(x) > 1e-9 else np.array([1.0, 0.0, 0.0])
-    M = np.eye(4)
-    M[:3, 0], M[:3, 1], M[:3, 2], M[:3, 3] = x, cross3(towards, x), towards, centre
-    return M
+    x = x / norm3(x) if norm3(x) > 1e-9 else np.array([1.0, 0.0, 0.0])
+    return frame(x, cross3(towards, x), towards, centre)
 
 
 class Marker:
@@ -151,15 +139,13 @@ def cast_lasers(lasers: list[LaserPointer], level: float) -> list[LaserSpot | No
     hit = [k for k in range(len(lasers)) if not np.isnan(points[k, 0])]
     flat = [surface_frame(points[k], normals[k], lasers[k].direction, 0.0) for k in hit]
     lifts = clearing_lifts(scene, flat, [lasers[k].radius for k in hit]) if hit else []
-    for laser in lasers:
-        laser.spot = None
+    poses = [None] * len(lasers)
     for k, wMs, lift in zip(hit, flat, lifts):
-        wMs = surface_frame(points[k], normals[k], lasers[k].direction, lift)
-        lasers[k].spot = LaserSpot(wMs[:3, 3])
-        lasers[k].marker.show(wMs, level)
-    for laser in lasers:
-        if laser.spot is None:
-            laser.marker.show(_AWAY, 0.0)
+        wMs[:3, 3] += lift * wMs[:3, 2]              # surface_frame's lift, on the frame made flat
+        poses[k] = wMs
+    for laser, wMs in zip(lasers, poses):
+        laser.spot = None if wMs is None else LaserSpot(wMs[:3, 3])
+        laser.marker.show(_AWAY if wMs is None else wMs, 0.0 if wMs is None else level)
     return [laser.spot for laser in lasers]
 
 
