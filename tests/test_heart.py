@@ -28,14 +28,14 @@ def feedback():
 
 
 def test_the_heart_rate_is_locked_and_the_tip_follows_the_heart(predictive):
-    """Seed 0, 12 s (3 s to 12 s scored): residual 0.165 of the motion over the whole compensated
-    run (feedback's law while the tracker locks: 5.2 s unlocked from the take-over at 1.5 s),
-    rate within 1.1%."""
+    """Seed 0, 12 s (3 s to 12 s scored): residual 0.097 of the motion over the whole compensated
+    run (feedback's law until the prediction has earned trust, 0.9 s from the take-over at 1.5 s,
+    0.4 s into the motion), rate within 1.1% of the last two beats'."""
     assert predictive["mode"] == "predictive" and predictive["final_stage"] == "track"
     assert predictive["rms_disturbance_mm"] > 2.0            # the target really moves (2.87 mm RMS over 11-12 s)
-    assert predictive["residual_ratio_whole"] <= 0.21
+    assert predictive["residual_ratio_whole"] <= 0.12
     assert predictive["freq_error_ratio"] < 0.02
-    assert predictive["time_unlocked_s"] < 7.0
+    assert predictive["time_unlocked_s"] < 1.5
     assert predictive["rejected_commands"] == 0 and predictive["mark_lost_frames"] == 0
     # within the scenario's fast drives (velocity_limit above the URDF's) and the joints' limits
     assert predictive["joint_limit_violations"] == 0 and predictive["velocity_limit_violations"] == 0
@@ -43,11 +43,10 @@ def test_the_heart_rate_is_locked_and_the_tip_follows_the_heart(predictive):
 
 def test_prediction_beats_feedback_alone(predictive, feedback):
     """The same 12 s, the same gain, after the settling time (11-12 s): feedback 0.393, predictive
-    0.107 (3.7x); over the whole compensated run, which includes the predictive law's 5 s of
-    feedback while it locks, 0.222 against 0.165."""
+    0.106 (3.7x); over the whole compensated run 0.223 against 0.097 (2.3x)."""
     assert feedback["mode"] == "feedback" and feedback["settle_s"] == predictive["settle_s"]
     assert feedback["residual_ratio"] >= 2.5 * predictive["residual_ratio"]
-    assert feedback["residual_ratio_whole"] > predictive["residual_ratio_whole"]
+    assert feedback["residual_ratio_whole"] >= 1.8 * predictive["residual_ratio_whole"]
 
 
 def test_an_unseen_mark_leaves_the_instrument_in_krupas_last_stage(make_sim):

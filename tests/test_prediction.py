@@ -188,7 +188,7 @@ def tracked_heart(heart_hz: float, breathing_hz: float, step: float, seed: int) 
         f[i], locked[i], ahead[i] = predictor.omegas[1] / (2 * np.pi), predictor.locked, predictor.predict(0.008)
     error = np.full(t.size, np.nan)
     error[:-2] = ahead[:-2] - truth[2:]
-    return dict(t=t, f=f, locked=locked, true=rhythms(m, t).heart_hz, error=error / truth[t > 3].std())
+    return dict(t=t, f=f, locked=locked, true=rhythms(m, t).heart_hz, error=error / truth[t > 3].std(), heart_hz=heart_hz)
 
 
 @pytest.fixture(scope="module", params=[(0.8, 0.2, 0.15), (1.1, 0.3, -0.15), (1.4, 0.25, 0.15), (1.7, 0.2, -0.15),
@@ -229,3 +229,15 @@ def test_a_fifteen_percent_rate_step_is_relocked(heart_range):
     ok = r["locked"][after]
     assert ok.mean() > 0.6
     assert np.median(np.abs(r["f"][after][ok] / r["true"][after][ok] - 1)) < 0.03
+
+
+def test_a_fifteen_percent_rate_step_keeps_the_lock_from_1_4_hz(heart_range):
+    """Locked, the tracker keeps its lock through the step while its rate moves (2 of the last 3
+    estimates agreeing): locked all of the 3 s after a +-15% step at 1.4, 1.7 and 2.0 Hz (1.00
+    measured each; also at 1.2 Hz with +10%). Below, where the heart sits on the breathing's
+    harmonics, the lock comes and goes before the step too (0.5-0.9 of the time)."""
+    r = heart_range
+    if r["heart_hz"] < 1.4:
+        pytest.skip("the lock comes and goes on the breathing's harmonics at this rate, step or not")
+    window = (r["t"] >= RANGE_STEP_S) & (r["t"] < RANGE_STEP_S + 3.0)
+    assert r["locked"][window].mean() >= 0.9

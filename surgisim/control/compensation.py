@@ -28,9 +28,11 @@ and the depth on alternate frames).
               the filter's state): the filter's corrections move the goal too, and left to the
               feedback they make the tip trail the goal by their sum (heart_tracking, its
               measurements replayed: docs/tasks/heart.md, "Design notes").
-Hand-back: in predictive mode, while a row's predictor is not locked on its rhythm (its
-trackers' lock, prediction/period.py: at the start, after a change of rate, on an octave
-ambiguity), the law is feedback's; unlocked_s counts that time.
+Hand-back: in predictive mode the law is feedback's until the prediction has earned trust and
+whenever it loses it (prediction/trust.py: its recent error over the loop's horizon, lead_s +
+1 / gain, against holding the last sample: at the start, after a change of rate, on a rhythm the
+predictor does not model); unlocked_s counts that time. The predictors' trackers do not decide
+it: a tracker unlocked only keeps its bank on its last locked rate (prediction/period.py).
 A measurement lost for a few samples leaves its row's last one in place and its predictor coasts
 over the gap on its model (one step per missed sample); a row unmeasured for longer than stale_s, or not measured yet, holds the robot
 still until it is measured again.
@@ -41,6 +43,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from surgisim.linalg import damped_pinv
+from surgisim.prediction.trust import PredictionTrust
 
 MODES = ("feedback", "predictive")
 
@@ -56,6 +59,7 @@ class CompensationParams:
     sample_s: float          # each row's sampling period (its measurements' spacing), s
     smoothing_s: float = 0.0  # the feed-forward rate's low-pass time constant, s (0: none)
     stale_s: float = 0.1     # a row not measured for longer is lost: hold still
+    trust_memory_s: float = 1.0  # the prediction's errors averaged over this (one period of the fastest rhythm), s
 
 
 class Compensator:
@@ -78,11 +82,8 @@ class Compensator:
         self.d_rate = np.zeros(m)                    # d_hat's rate, low-passed (the feed-forward's)
         self._issued: deque = deque(maxlen=params.pending) if params.pending else None
         self.unlocked_s = 0.0                        # predictive commands given by feedback's law
-
-    @property
-    def locked(self) -> bool:
-        """Every row's predictor locked on its rhythm (a baseline without a lock counts as locked)."""
-        return all(getattr(p, "locked", True) for p in self.predictors)
+        self.trust = PredictionTrust(m, params.lead_s, params.lead_s + 1.0 / params.gain, params.sample_s,
+                                     params.trust_memory_s)
 
     def measure(self, t: float, x: np.ndarray, y: np.ndarray, rows) -> None:
         """Features y[rows] measured at exposure time t (s) with the encoders x at that exposure."""
@@ -96,6 +97,7 @@ class Compensator:
                 for _ in range(round((t - self.t_last[i]) / p.sample_s) - 1):
                     self.predictors[i].coast()
             self.predictors[i].update(float(di - self.d0[i]))
+            self.trust.sample(i, t, float(di - self.d0[i]), self.predictors[i].predict(self.trust.lead_s))
         self.y_last[rows], self.t_last[rows], self.d_last[rows] = np.asarray(y, dtype=float)[rows], t, d
 
     def predicted(self, t: float) -> np.ndarray:
@@ -114,7 +116,7 @@ class Compensator:
                 rate = (d - self.last_prediction[1]) / p.period_s
                 self.d_rate += p.period_s / (p.period_s + p.smoothing_s) * (rate - self.d_rate)
             self.last_prediction = (t + p.lead_s, d)
-        feedback = p.mode == "feedback" or not self.locked
+        feedback = p.mode == "feedback" or not self.trust.trusted
         if np.isnan(self.t_last).any() or (t - self.t_last).max() > p.stale_s:
             x_dot = np.zeros(len(x))
         elif feedback:

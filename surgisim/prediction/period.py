@@ -23,14 +23,19 @@ samples pass the band's prefilter (bands.Band: a low-pass for breathing, a high-
 heart); a low-passed signal is kept
 decimated to SAMPLES_PER_CUTOFF samples per period of its cutoff. Every every_s
 the period is estimated over the band's admissible periods (1 / f_max .. 1 / f_min) from a
-window of twice the longest; until a peak shows, omega stays where it was (the band's f0 at
-first), and it is the median of the last LOCK_ESTIMATES found (one outlier does not move it). Its segment is the band's
+window of twice the longest; omega is the median of the last estimates found while they agree
+(the lock's test below, the window's length aside: one outlier does not move it) and stays where
+it was otherwise (the band's f0 at first): a harmonic bank run on a rate the estimates agree on,
+not on the guesses of a tracker still searching. Its segment is the band's
 (bands.Band.segment, in longest admissible periods, the same window W for every lag so that
-their correlations compare): a short one sees a rate step sooner. Lock: the tracker is locked while all but one of its last LOCK_ESTIMATES
+their correlations compare): a short one sees a rate step sooner. Lock: the tracker locks once all but one of its last ACQUIRE_ESTIMATES
 estimates found a period within LOCK_SPREAD (relative) of their median, and its window is full
 (two of the longest periods: sooner, a signal that ramps in gave false locks on twice the
-period); unlocked at the start, when no peak shows, and while a change of rate settles. A caller that relies on the rate (control/
-compensation.py) hands back to feedback while unlocked. Units: the signal's own, seconds, rad/s.
+period); unlocked at the start, when no peak shows, and while the estimates disagree (a rate
+still settling, an octave ambiguity the sieve did not resolve). Locked, it stays so while all
+but one of its last KEEP_ESTIMATES (fewer) agree: a clean change of rate then moves the median
+within two estimates without a loss of lock, while acquiring on more keeps out false locks on
+the window's still start and ramp (docs/physiology.md). Units: the signal's own, seconds, rad/s.
 """
 import numpy as np
 
@@ -39,8 +44,9 @@ from surgisim.prediction.bands import Band, butterworth, filter_step
 MIN_CORRELATION = 0.3     # the tracker's peak threshold (the heart's harmonics lower the fundamental's peak)
 OCTAVE_TOLERANCE = 0.6       # a shorter lag's peak at least this share of the highest is the period
 SAMPLES_PER_CUTOFF = 10   # a low-passed signal is kept at this many samples per cutoff period
-LOCK_ESTIMATES = 5        # of the last estimates, all but one must find a period ...
-LOCK_SPREAD = 0.04        # ... within this of their median for a lock
+ACQUIRE_ESTIMATES = 5     # of the last estimates, all but one must find a period ...
+LOCK_SPREAD = 0.04        # ... within this of their median for a lock; once locked,
+KEEP_ESTIMATES = 3        # all but one of fewer keep it (and move the rate)
 
 
 def estimate_period(x: np.ndarray, dt: float, min_s: float, max_s: float,
@@ -82,7 +88,7 @@ class AutocorrelationTracker:
         self._samples = self._kept = 0
         self._every = max(1, int(round(every_s / dt)))
         self._last = 0.0
-        self._estimates: list = []         # the last LOCK_ESTIMATES periods (None: no peak)
+        self._estimates: list = []         # the last ACQUIRE_ESTIMATES periods (None: no peak)
         self.locked = False
 
     def update(self, s: float) -> None:
@@ -105,12 +111,11 @@ class AutocorrelationTracker:
                 if self._kept >= len(self._window) else self._window[:n]
             period = estimate_period(recent[:, None], self.dt, 1.0 / self.band.f_max_hz, 1.0 / self.band.f_min_hz,
                                      MIN_CORRELATION, self.band.segment)
-            self._estimates = (self._estimates + [period])[-LOCK_ESTIMATES:]
-            found = [p for p in self._estimates if p is not None]
-            if found:
-                median = float(np.median(found))
+            self._estimates = (self._estimates + [period])[-ACQUIRE_ESTIMATES:]
+            n = KEEP_ESTIMATES if self.locked else ACQUIRE_ESTIMATES
+            found = [p for p in self._estimates[-n:] if p is not None]
+            median = float(np.median(found)) if found else 0.0
+            agree = sum(abs(p / median - 1) <= LOCK_SPREAD for p in found) >= n - 1
+            self.locked = agree and self._kept >= len(self._window)
+            if agree:
                 self.omega = 2 * np.pi / median
-                agree = sum(abs(p / median - 1) <= LOCK_SPREAD for p in found)
-                self.locked = self._kept >= len(self._window) and agree >= LOCK_ESTIMATES - 1
-            else:
-                self.locked = False

@@ -90,6 +90,7 @@ METRICS = ("mode", "predictor", "rms_disturbance_mm", "rms_residual_mm", "residu
 
 SETTLE_BREATHS = 2       # breathing periods after the motion's ramp before the metrics count
 STEP_WINDOW_BEATS = 2
+RATE_BEATS = 2           # the true heart rate for freq_error_ratio: over the last two (nominal) beats
 DRIVEN = [0, 1, 2]       # trocar_pitch, trocar_yaw, insertion (the roll is held)
 
 
@@ -172,7 +173,8 @@ class HeartTracking(Krupa):
         sample_s = 2.0 / sc.camera.rate_hz
         self.lead_s = ctl.compute_delay_s + tr.time_constant_s
         params = CompensationParams(ctl.mode, tr.gain, self.lead_s, y.copy(), 1.0 / ctl.rate_hz,
-                                    round(ctl.compute_delay_s * ctl.rate_hz), sample_s, smoothing_s=tr.time_constant_s)
+                                    round(ctl.compute_delay_s * ctl.rate_hz), sample_s, smoothing_s=tr.time_constant_s,
+                                    trust_memory_s=1.0 / max(tr.heart_hz, tr.breathing_hz, 1e-3))
         self.compensator = Compensator(params, -np.eye(3), x, self.predictors)
         self.compensator.measure(t, x, y, (0, 1, 2))
         # truth at the take-over
@@ -202,7 +204,8 @@ class HeartTracking(Krupa):
         hit = self.scene.ray_cast(wMtip[:3, 3] + 1e-4 * wMtip[:3, 2], wMtip[:3, 3] + 0.5 * wMtip[:3, 2])
         vertical = self.compensator.predictors[2]
         record = {"t": self.t, "target": self.true_target(self.t), "tip": wMtip[:3, 3],
-                  "spot": None if hit is None else np.asarray(hit[0]), "locked": self.compensator.locked,
+                  "spot": None if hit is None else np.asarray(hit[0]),
+                  "locked": isinstance(vertical, HarmonicPredictor) and vertical.locked,
                   "heart_hz": vertical.omegas[-1] / (2 * np.pi) if isinstance(vertical, HarmonicPredictor) else None}
         if self.compensator.last_prediction is not None:
             record["predicted_for"], d_hat = self.compensator.last_prediction
@@ -251,11 +254,14 @@ class HeartTracking(Krupa):
             out["prediction_rms_mm"] = m.rms(1e3 * np.array(errors))
         locked = np.array([r["locked"] and r["heart_hz"] is not None for r in self.track])
         if motion.heart_hz > 0 and (locked & (t >= settle)).any():
-            # the tracked rate against the mean rate, after the settling time, while locked (the step included)
+            # the tracked rate against the rate the heart beat at over its last RATE_BEATS beats
+            # (cycles elapsed over that span: its RR variability included, as a monitor's), after
+            # the settling time, while locked (the step included)
             use = locked & (t >= settle)
-            true_hz = rhythms(self.organ.motion, t[use]).heart_hz
+            span = RATE_BEATS / motion.heart_hz
+            cycles = rhythms(self.organ.motion, t[use]).heart_phase - rhythms(self.organ.motion, t[use] - span).heart_phase
             tracked = np.array([r["heart_hz"] for r, u in zip(self.track, use) if u])
-            out["freq_error_ratio"] = float(np.median(np.abs(tracked / true_hz - 1)))
+            out["freq_error_ratio"] = float(np.median(np.abs(tracked / (cycles / (2 * np.pi * span)) - 1)))
         beat = 1.0 / motion.heart_hz if motion.heart_hz > 0 else breathing_period
         if np.isfinite(step_t) and t[-1] > step_t + 2 * STEP_WINDOW_BEATS * beat:
             before = out["rms_residual_mm"]
@@ -268,9 +274,10 @@ class HeartTracking(Krupa):
             starts, windowed = one_beat(step_t, t[-1] - beat)
             out["step_residual_ratio"] = float(windowed.max() / before)
             # recovered: back within the range the one-beat RMS had before the step (the beats vary
-            # beat to beat), and within 1.2x the settled RMS at least
+            # beat to beat; 1.2x the settled RMS at least), scaled by the rate's change (the same
+            # phase error on a faster motion moves the tip as much more)
             _, prior = one_beat(settle, step_t - beat)
-            bound = max(1.2 * before, prior.max()) if prior.size else 1.2 * before
+            bound = (max(1.2 * before, prior.max()) if prior.size else 1.2 * before) * (1 + max(motion.rate_step, 0.0))
             above = starts[windowed > bound]
             out["recovery_time_s"] = float(above[-1] + beat - step_t) if len(above) else 0.0
             out["recovery_beats"] = out["recovery_time_s"] * motion.heart_hz * (1 + motion.rate_step)
