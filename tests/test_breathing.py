@@ -55,9 +55,8 @@ def test_a_hidden_mark_holds_the_scope_still_and_tracking_resumes(make_sim):
     sim.run(2.0)
     assert np.abs(sim.plant.q - q_held).max() > 0.01                                 # moving again
     err = np.linalg.norm(np.array(sim.true_px[-10:]) - sim.desired_px, axis=1)
-    # following the mark again, by feedback's law (the breathing tracker locks after three of its
-    # periods, about 11.6 s: until then the predictive mode uses feedback's): 18.5 px at most
-    # measured, against the mark's image motion alone of 24 px RMS
+    # following the mark again, the prediction trusted (the hidden second was coasted over): 14.9 px
+    # at most measured, against the mark's image motion alone of 24 px RMS
     assert err.max() < 25.0
 
 

@@ -1,12 +1,13 @@
 """The prediction's trust (prediction/trust.py), on a 1.2 Hz sine sampled at 250 Hz with the
-heart task's horizons (lead 8 ms, feedback's 8 ms + 1/30 s): a prediction is trusted once its
+heart task's horizons (lead 6 ms, rounded to 2 samples: 8 ms; feedback's 6 ms + 1/30 s, 10
+samples: 40 ms): a prediction is trusted once its
 error is well below feedback's change over its horizon, only after a memory's worth of
 comparisons, never when it is worse than holding, and the trust is withdrawn when it degrades."""
 import numpy as np
 
 from surgisim.prediction.trust import PredictionTrust
 
-DT, LEAD, FEEDBACK, MEMORY = 1 / 250, 0.008, 0.008 + 1 / 30, 1 / 1.2
+DT, LEAD, FEEDBACK, MEMORY = 1 / 250, 0.006, 0.006 + 1 / 30, 1 / 1.2
 W = 2 * np.pi * 1.2
 
 
@@ -34,7 +35,7 @@ def test_an_exact_prediction_is_trusted_after_a_memory_of_comparisons():
 
 def test_a_prediction_worse_than_holding_is_never_trusted():
     """A quarter-period phase error: the prediction's error is 1.4x the motion's amplitude, far
-    above feedback's change over 41 ms (0.3x)."""
+    above feedback's change over 40 ms (0.3x)."""
     assert not verdicts(lambda t, h: motion(t + h + 0.25 / 1.2)).any()
 
 

@@ -29,10 +29,12 @@ and the depth on alternate frames).
               feedback they make the tip trail the goal by their sum (heart_tracking, its
               measurements replayed: docs/tasks/heart.md, "Design notes").
 Hand-back: in predictive mode the law is feedback's until the prediction has earned trust and
-whenever it loses it (prediction/trust.py: its recent error over the loop's horizon, lead_s +
-1 / gain, against holding the last sample: at the start, after a change of rate, on a rhythm the
-predictor does not model); unlocked_s counts that time. The predictors' trackers do not decide
-it: a tracker unlocked only keeps its bank on its last locked rate (prediction/period.py).
+whenever it loses it (prediction/trust.py: its recent error at lead_s against the disturbance's
+change over lead_s + 1 / gain, what feedback's residual is made of: at the start, after a change
+of rate, on a rhythm the predictor does not model); unlocked_s counts that time (the name from
+when a tracker's lock decided it; the metric time_unlocked_s keeps it). The predictors' trackers
+do not decide it: a tracker still searching keeps its bank on its last agreed rate
+(prediction/period.py).
 A measurement lost for a few samples leaves its row's last one in place and its predictor coasts
 over the gap on its model (one step per missed sample); a row unmeasured for longer than stale_s, or not measured yet, holds the robot
 still until it is measured again.
@@ -59,7 +61,7 @@ class CompensationParams:
     sample_s: float          # each row's sampling period (its measurements' spacing), s
     smoothing_s: float = 0.0  # the feed-forward rate's low-pass time constant, s (0: none)
     stale_s: float = 0.1     # a row not measured for longer is lost: hold still
-    trust_memory_s: float = 1.0  # the prediction's errors averaged over this (one period of the fastest rhythm), s
+    trust_memory_s: float = 1.0  # the prediction's errors averaged over this (one nominal period of the fastest rhythm), s
 
 
 class Compensator:

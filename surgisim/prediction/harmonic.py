@@ -90,8 +90,8 @@ class HarmonicPredictor:
     def locked(self) -> bool:
         """The fastest band's tracker locked (period.py): its rate's errors dominate a short
         horizon's (at 8 ms, 20% off a 0.25 Hz breath moves its phase by 0.003 rad, off a 1.2 Hz
-        beat's 6th harmonic by 0.07 rad); a slower band runs on its nominal rate until it
-        locks, the bank's process noise following its phase."""
+        beat's 6th harmonic by 0.07 rad); a band runs on its nominal rate until its tracker's
+        estimates agree, then on the last agreed rate, the bank's process noise following its phase."""
         return self.trackers[-1].locked
 
     @property
