@@ -98,8 +98,9 @@ class Compensator:
             if not np.isnan(self.t_last[i]):   # samples lost since the last: the model runs on alone
                 for _ in range(round((t - self.t_last[i]) / p.sample_s) - 1):
                     self.predictors[i].coast()
-            self.predictors[i].update(float(di - self.d0[i]))
-            self.trust.sample(i, t, float(di - self.d0[i]), self.predictors[i].predict(self.trust.lead_s))
+            sample = float(di - self.d0[i])
+            self.predictors[i].update(sample)
+            self.trust.sample(i, t, sample, self.predictors[i].predict(self.trust.lead_s))
         self.y_last[rows], self.t_last[rows], self.d_last[rows] = np.asarray(y, dtype=float)[rows], t, d
 
     def predicted(self, t: float) -> np.ndarray:

@@ -26,11 +26,8 @@ import numpy as np
 from surgisim.linalg import damped_pinv
 
 INVERSES = ("pinv", "damped", "transpose")
+INTERACTIONS = ("current", "desired", "mean")
 SMOOTH_START_FORMS = ("initial", "visp")
-#: vpSimulatorCamera's twist limits (vpSimulatorCamera::init): 1 m/s, 90 deg/s per component.
-VISP_MAX_SPEED_MPS, VISP_MAX_RATE_DEGPS = 1.0, 90.0
-
-
 #: vpServo's pseudo-inverse cut-off (vpServo::setPseudoInverseThreshold's default), relative.
 PINV_RCOND = 1e-6
 
@@ -54,9 +51,6 @@ def saturate_twist(v: np.ndarray, max_speed: float = 0.0, max_rate: float = 0.0)
     if not over.any():
         return v
     return v * float(np.min(limits[over] / np.abs(v[over])))
-
-
-INTERACTIONS = ("current", "desired", "mean")
 
 
 def task_function(features, desired, at: str = "current") -> tuple[np.ndarray, np.ndarray]:

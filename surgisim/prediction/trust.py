@@ -20,13 +20,18 @@ TRUST_BELOW = 0.5      # RMS prediction error over feedback's RMS change, to sta
 DISTRUST_ABOVE = 0.8   # ... and to stop
 
 
+def memory_s(*nominal_hz: float) -> float:
+    """One period (s) of the fastest of the nominal rates (Hz; 0: absent), the trust's memory."""
+    return 1.0 / max(*nominal_hz, 1e-3)
+
+
 class PredictionTrust:
     def __init__(self, rows: int, lead_s: float, feedback_s: float, sample_s: float, memory_s: float):
         """lead_s: the predictive law's horizon; feedback_s: feedback's (its lead + 1 / gain)."""
         def samples(h: float) -> int:
             return max(1, round(h / sample_s))
-        self.lead_s = samples(lead_s) * sample_s
-        self._hold = samples(feedback_s)
+        self._lead, self._hold = samples(lead_s), samples(feedback_s)
+        self.lead_s = self._lead * sample_s
         self._weight = min(1.0, sample_s / memory_s)
         self._needed = int(np.ceil(memory_s / sample_s))                 # comparisons before a verdict
         self._said = [deque() for _ in range(rows)]                      # (due sample, predicted)
@@ -46,7 +51,7 @@ class PredictionTrust:
             errors = np.array([d - said.popleft()[1], d - held[0][1]])
             self._mean_square[:, row] += self._weight * (errors**2 - self._mean_square[:, row])
             self._compared[row] += 1
-        said.append((k + round(self.lead_s / self.sample_s), predicted))
+        said.append((k + self._lead, predicted))
         held.append((k, d))
         if self._compared.min() >= self._needed:
             e_pred, e_hold = self._mean_square.sum(axis=1)

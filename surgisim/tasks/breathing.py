@@ -31,6 +31,7 @@ from surgisim.errors import ScenarioError
 from surgisim.features.point import interaction_pixel
 from surgisim.fields import choice, num, vector
 from surgisim.parts import Measurement
+from surgisim.prediction import trust
 from surgisim.prediction.harmonic import HarmonicPredictor
 from surgisim.prediction.make import make_predictor
 from surgisim.runner import Loop
@@ -111,7 +112,7 @@ class Breathing(Loop):
         predictors = [make_predictor(ctl.predictor, dt, ctl.breathing_hz, ctl.heart_hz, px_per_m) for _ in range(2)]
         params = CompensationParams(ctl.mode, ctl.gain, self.lead_s, self.desired_px, 1.0 / ctl.rate_hz,
                                     round(ctl.compute_delay_s * ctl.rate_hz), dt, smoothing_s=ctl.time_constant_s,
-                                    trust_memory_s=1.0 / max(ctl.heart_hz, ctl.breathing_hz, 1e-3))
+                                    trust_memory_s=trust.memory_s(ctl.heart_hz, ctl.breathing_hz))
         self.compensator = Compensator(params, J, self.q_ref[INPUTS], predictors)
         self.controller = JointCompensation(self.compensator, INPUTS, "mark")
         self.measured_px: list = []     # per processed frame: (u, v), nan when lost

@@ -36,6 +36,7 @@ from surgisim.control.compensation import CompensationParams, Compensator, TipCo
 from surgisim.control.stages import TakeOver
 from surgisim.errors import ScenarioError
 from surgisim.fields import choice, num, vector
+from surgisim.prediction import trust
 from surgisim.prediction.harmonic import HarmonicPredictor, OscillatorBank
 from surgisim.prediction.make import make_predictor
 from surgisim.sections import Faults, FixedCamera, Instrument, OrganMotion, Phantom, Run, TargetMark, TargetVision, Task
@@ -174,7 +175,7 @@ class HeartTracking(Krupa):
         self.lead_s = ctl.compute_delay_s + tr.time_constant_s
         params = CompensationParams(ctl.mode, tr.gain, self.lead_s, y.copy(), 1.0 / ctl.rate_hz,
                                     round(ctl.compute_delay_s * ctl.rate_hz), sample_s, smoothing_s=tr.time_constant_s,
-                                    trust_memory_s=1.0 / max(tr.heart_hz, tr.breathing_hz, 1e-3))
+                                    trust_memory_s=trust.memory_s(tr.heart_hz, tr.breathing_hz))
         self.compensator = Compensator(params, -np.eye(3), x, self.predictors)
         self.compensator.measure(t, x, y, (0, 1, 2))
         # truth at the take-over
@@ -252,7 +253,7 @@ class HeartTracking(Krupa):
                   for r in self.track if "target_hat" in r and settle <= r["predicted_for"] < min(step_t, self.t)]
         if errors:
             out["prediction_rms_mm"] = m.rms(1e3 * np.array(errors))
-        locked = np.array([r["locked"] and r["heart_hz"] is not None for r in self.track])
+        locked = np.array([r["locked"] for r in self.track])
         if motion.heart_hz > 0 and (locked & (t >= settle)).any():
             # the tracked rate against the rate the heart beat at over its last RATE_BEATS beats
             # (cycles elapsed over that span: its RR variability included, as a monitor's), after
