@@ -34,8 +34,6 @@ MEANINGS = {
         "velocity_limit": ("rad/s, m/s", "per joint ([]: the URDF's)"),
     },
     "Robot": {"camera_frame": ("", "the URDF link the camera rides on: `camera_0deg` or `camera_30deg`")},
-    "Instrument": {"led_offsets_m": ("m", "the LEDs' distances behind the tip that the depth estimator "
-                                          "believes, tip-most first")},
     "Camera": {
         "fx": ("px", "focal length along u"),
         "fy": ("px", "focal length along v"),
@@ -107,14 +105,29 @@ MEANINGS = {
         "max_area_px": ("px", "largest blob kept"),
         "max_elongation": ("", "longest over shortest axis of a blob kept"),
     },
+    "Calibration": {
+        "scale": ("", "multiplies every error below (0: the truth itself, an ideal calibration)"),
+        "signs": ("", "the scalar errors' signs: drawn per seed, or plus (every belief over the truth) or minus"),
+        "focal_error": ("", "relative error of the believed fx and fy (one factor, its sign drawn)"),
+        "principal_point_error_px": ("px", "distance of the believed (cx, cy) from the true, its direction drawn"),
+        "registration_error_m": ("m", "translation error of the camera's registration to the robot (hand-eye, "
+                                      "or a fixed camera's pose), its direction drawn"),
+        "registration_error_deg": ("deg", "rotation error of that registration, about an axis drawn"),
+        "trocar_error_m": ("m", "translation error of the holder's base (the trocar frame), direction drawn"),
+        "trocar_error_deg": ("deg", "rotation error of the trocar frame, about an axis drawn"),
+        "delay_error_periods": ("control periods", "error of the believed compute delay, its sign drawn "
+                                                   "(the belief at least 0)"),
+        "lag_error": ("", "relative error of the believed drives' time constant, its sign drawn"),
+        "led_error_m": ("m", "error of each LED's believed place along the shaft, each sign drawn"),
+        "backlash_error": ("", "relative error of the believed backlash, its sign drawn"),
+    },
     "Timing": {
         "rate_hz": ("Hz", "control rate"),
         "compute_delay_s": ("s", "from a control step to its command acting"),
     },
     "Controller": {
         "law": ("", "the control law, \"package.module:Class\" (surgisim/parts.py); its own keys join this table"),
-        "desired_px": ("px", "goal pixel ([]: the calibration's cx, cy)"),
-        "intrinsics": ("px", "the calibration [fx, fy, cx, cy] the law believes ([]: the true ones)"),
+        "desired_px": ("px", "goal pixel ([]: the believed principal point cx, cy)"),
     },
     "PointIBVS.Params": {
         "dof": ("", "2: (w_x, w_y); 4: the whole feasible twist (w_x, w_y, w_z, v_z)"),
@@ -125,7 +138,7 @@ MEANINGS = {
     "Run": {
         "duration_s": ("s", "simulated time"),
         "physics_dt_s": ("s", "physics step; rates and delays are whole numbers of it"),
-        "seed": ("", "draws the image noise, the motion and its variability"),
+        "seed": ("", "draws the image noise, the motion and its variability, the faults and the calibration errors' directions"),
         "record_image_hz": ("Hz", "rate of the images in a recording"),
         "observers": ("", "observers of the user's own, \"package.module:Class\" each (surgisim/parts.py); their METRICS join the task's"),
     },
@@ -227,9 +240,7 @@ MEANINGS = {
         "breathing_hz": ("Hz", "nominal breathing rate the tracker starts from"),
         "heart_hz": ("Hz", "nominal heart rate (0: not modelled)"),
         "depth_m": ("m", "the depth estimate in the Jacobian"),
-        "desired_px": ("px", "goal pixel ([]: the calibration's cx, cy)"),
-        "intrinsics": ("px", "the calibration [fx, fy, cx, cy] believed ([]: the true ones)"),
-        "time_constant_s": ("s", "the drives' lag the controller believes"),
+        "desired_px": ("px", "goal pixel ([]: the believed principal point cx, cy)"),
     },
     "Tracking": {
         "predictor": ("", "harmonic bank, repetitive (one period back) or last_sample (none)"),
@@ -239,7 +250,6 @@ MEANINGS = {
         "start_s": ("s", "the compensator takes over (once Krupa's stages have positioned the tip)"),
         "harmonics": ("", "the bank's breathing and heart harmonics"),
         "process_std": ("m/√s", "random-walk densities of the breathing and heart components"),
-        "time_constant_s": ("s", "the drives' lag the controller believes"),
     },
     "PointTarget": {"points_m": ("m", "the points, object frame")},
     "ObjectPose": {
@@ -295,7 +305,7 @@ MEANINGS = {
     },
     "FrameRun": {
         "duration_s": ("s", "simulated time"),
-        "seed": ("", "draws the image noise"),
+        "seed": ("", "draws the image noise, the faults and the calibration errors' directions"),
         "record_image_hz": ("Hz", "rate of the images in a recording"),
         "observers": ("", "observers of the user's own, \"package.module:Class\" each (surgisim/parts.py); their METRICS join the task's"),
     },
@@ -331,7 +341,6 @@ MEANINGS = {
         "period_min_s": ("s", "shortest period the estimate may take"),
         "period_max_s": ("s", "longest period the estimate may take"),
         "backlash_compensation": ("", "inverse deadband on or off"),
-        "backlash_rad": ("motor rad", "the backlash width the controller believes"),
         "identify_preload_rad": ("motor rad", "preload past the play before each step"),
         "identify_step_rad": ("motor rad", "identification step of each motor"),
         "identify_settle_s": ("s", "length of each identification stage"),

@@ -39,12 +39,22 @@ STUDIES = {
                       metrics=("residual_ratio", "residual_ratio_whole", "residual_offset_px", "freq_error_ratio"),
                       grid={"motion.breathing_hz": [0.15, 0.25, 0.35, 0.45], "controller.mode": ["'predictive'", "'feedback'"]}),
     "endoscope": dict(scenario="endoscope_breathing", seeds=range(10),
-                      metrics=("residual_ratio", "residual_ratio_whole", "periods_to_converge")),
+                      metrics=("residual_ratio", "residual_ratio_whole", "periods_to_converge", "backlash_estimate_error")),
 }
 STUDIES["heart_tracking"] = dict(scenario="heart_tracking", seeds=range(10), metrics=HEART_METRICS)
 for name in ("laparoscope_centering", "krupa_retrieval", "uncalibrated_reach", "alignment_task", "berry_navigation"):
     STUDIES[name] = dict(scenario=name, seeds=range(10), metrics=())
 STUDIES["breathing_seeds"] = dict(scenario="breathing_laparoscope", seeds=range(10), metrics=("residual_ratio",))
+# issue 15's acceptance: the laws under calibration errors larger than the defaults
+STUDIES["calibration_heart"] = dict(scenario="heart_tracking", seeds=range(5), metrics=HEART_METRICS,
+                                    grid={"calibration.focal_error": [0.02]})
+STUDIES["calibration_endoscope"] = dict(scenario="endoscope_breathing", seeds=range(5),
+                                        metrics=("residual_ratio", "periods_to_converge", "backlash_estimate_error"),
+                                        grid={"calibration.signs": ["'minus'", "'plus'"]},
+                                        fixed=("calibration.backlash_error=0.3",))
+STUDIES["calibration_centering"] = dict(scenario="laparoscope_centering", seeds=range(5), metrics=("final_error_px",),
+                                        grid={"controller.depth_m": [0.025, 0.1]},
+                                        fixed=("calibration.focal_error=0.1", "calibration.trocar_error_m=0.003"))
 
 
 def machine() -> str:

@@ -41,11 +41,6 @@ def check_loop(where: str, s) -> None:
     if desired and not (0 <= desired[0] <= s.camera.width - 1 and 0 <= desired[1] <= s.camera.height - 1):
         raise ScenarioError(f"{where}: controller.desired_px: expected a pixel inside the "
                             f"{s.camera.width}x{s.camera.height} image, got {list(s.controller.desired_px)}")
-    if getattr(s.controller, "intrinsics", ()):
-        fx, fy, cx, cy = s.controller.intrinsics
-        if not (fx > 0 and fy > 0 and 0 <= cx <= s.camera.width - 1 and 0 <= cy <= s.camera.height - 1):
-            raise ScenarioError(f"{where}: controller.intrinsics: expected [fx > 0, fy > 0, cx, cy] with the "
-                                f"principal point inside the image, got {list(s.controller.intrinsics)}")
     if "laser" in s.sections and s.laser.origin_m == s.laser.aim_m:
         raise ScenarioError(f"{where}: laser.aim_m: expected a point other than laser.origin_m, got {list(s.laser.aim_m)}")
     if "lights" in s.sections and s.lights.exposure_s >= 1.0 / s.camera.rate_hz:

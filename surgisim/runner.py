@@ -22,7 +22,9 @@ still) and the observers (recorders and metrics). The loop owns time. Every phys
 Faults of a [faults] table strike where they happen (faults.py): at delivery (dropped, frozen,
 glare, noise), at encoder readings, on the drives, on the task's lights (self.lights_on) and on
 the command's delay.
-Ground truth goes to the history and the metrics, never to the controller. A task (surgisim/tasks/)
+Ground truth goes to the history and the metrics, never to the controller: what a controller is
+told of the camera, the robot and the loop is a belief, off the truth by the [calibration]
+table's errors (calibration.py; self.errors, self.believed_*, self.model). A task (surgisim/tasks/)
 subclasses Loop with its world's content, its plant, perception, controller and metrics.
 """
 import contextlib
@@ -33,12 +35,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from surgisim import calibration
 from surgisim.camera.acquisition import Acquisition, Frame
 from surgisim.camera.model import Intrinsics, column_major, gl_projection, gl_view
 from surgisim.errors import ScenarioError, loading
 from surgisim.faults import FaultInjector
 from surgisim.fields import resolve
 from surgisim.interrupt import PartFailure, building
+from surgisim.kinematics.rcm import FulcrumHolder
 from surgisim.linalg import homogeneous, rpy_matrix
 from surgisim.parts import find_class
 from surgisim.plants.fulcrum import FulcrumPlant
@@ -159,6 +163,9 @@ class Loop:
             raise ScenarioError(f"{sc.source}: camera.renderer: expected a renderer this process can use, got "
                                 f"{asked} (no EGL context: {exc}); \"auto\" alone falls back to tiny") from None
         self.intrinsics = Intrinsics(c.fx, c.fy, c.cx, c.cy, c.width, c.height)
+        # What the controllers believe (calibration.py): the truth where the task has no [calibration].
+        self.errors = calibration.draw(sc.sections.get("calibration"), sc.run.seed)
+        self.believed_intrinsics = calibration.intrinsics(self.intrinsics, self.errors)
         self.projection = column_major(gl_projection(self.intrinsics, c.near_m, c.far_m))
         self.lighting = Lighting()
         self.acquisition = Acquisition(steps(c.latency_s, dt), c.noise_std, np.random.default_rng(sc.run.seed))
@@ -167,6 +174,7 @@ class Loop:
         ctl = sc.sections.get("controller")
         self.control_every = steps(1.0 / getattr(ctl, "rate_hz", c.rate_hz), dt)
         self.compute_delay = steps(getattr(ctl, "compute_delay_s", 0.0), dt)
+        self.believed_delay_s = calibration.delay_s(self.compute_delay * dt, self.control_every * dt, self.errors)
         self.plant = None
         self.perception = None             # a task's parts (parts.py); a task that has them sets them
         self.controller = None
@@ -246,13 +254,19 @@ class Loop:
         """The scenario's [phantom] (self.wMo, self.organ_body, self.organ)."""
         self.wMo, self.organ_body, self.organ = load_phantom(self.scene, self.scenario)
 
-    def load_holder_world(self, key: str, tool_frame: str, frame_key: str) -> None:
+    def load_holder_world(self, key: str, tool_frame: str, frame_key: str, camera_on_tool: bool) -> None:
         """The phantom, its distractors and the fulcrum holder of the table `key` as the plant
-        (plants/fulcrum.py)."""
+        (plants/fulcrum.py), and self.model, the holder's kinematics as the controllers believe
+        them: placed by the believed trocar frame, with the believed hand-eye transform when the
+        camera rides on the tool, and self.believed_lag_s, the drives' time constant as
+        identified (calibration.py)."""
         self.load_phantom()
         self.add_distractors()
-        self.plant = FulcrumPlant(self.scene, self.scenario.source, getattr(self.scenario, key), key, tool_frame,
-                                  frame_key)
+        cfg = getattr(self.scenario, key)
+        self.plant = FulcrumPlant(self.scene, self.scenario.source, cfg, key, tool_frame, frame_key)
+        self.model = FulcrumHolder(resolve(cfg.urdf), tool_frame, self.plant.wMt @ self.errors.trocar,
+                                   self.errors.registration if camera_on_tool else None)
+        self.believed_lag_s = calibration.relative(cfg.time_constant_s, self.errors.lag)   # the drives' time constant
 
     def add_distractors(self) -> None:
         """Highlights, bright patches and flashers on the tissue; their world points (truth) go to

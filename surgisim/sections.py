@@ -30,11 +30,9 @@ class Robot(Holder):
 
 @dataclass(frozen=True)
 class Instrument(Holder):
-    """The laser-pointing instrument on its holder; led_offsets_m is the calibration the depth
-    estimator believes: each LED's distance behind the tip along the shaft (m), tip-most first."""
+    """The laser-pointing instrument on its holder (its LEDs where its URDF puts them)."""
 
     urdf: str = path("robots/laser_instrument.urdf")
-    led_offsets_m: tuple = vector([0.01, 0.03, 0.05], n=3, lo=0.0)
 
 
 @dataclass(frozen=True)
@@ -116,6 +114,28 @@ class OrganMotion:
     centre_m: tuple = vector([0.0, 0.0, 0.02], n=3)    # rotation centre, phantom frame
     start_s: float = num(0.0, lo=0.0)
     ramp_s: float = num(0.0, lo=0.0)
+
+
+@dataclass(frozen=True)
+class Calibration:
+    """What the controllers believe, apart from the truth (surgisim/calibration.py): the size of
+    each calibration error, its direction drawn per seed; scale multiplies them all (0: the
+    truth itself); signs fixes the scalar errors' signs ("plus": every belief over the truth,
+    "minus": under) instead of drawing them. The defaults are the errors a laboratory's
+    calibration leaves (docs/calibration.md)."""
+
+    scale: float = num(1.0, lo=0.0)
+    signs: str = choice("drawn", "drawn", "plus", "minus")
+    focal_error: float = num(0.015, lo=0.0, hi=0.5)       # relative, fx and fy together
+    principal_point_error_px: float = num(1.5, lo=0.0)
+    registration_error_m: float = num(0.001, lo=0.0)      # the camera's registration to the robot
+    registration_error_deg: float = num(0.5, lo=0.0, hi=30.0)
+    trocar_error_m: float = num(0.002, lo=0.0)            # the holder's base (the trocar frame)
+    trocar_error_deg: float = num(0.5, lo=0.0, hi=30.0)
+    delay_error_periods: int = integer(1, lo=0, hi=10)    # the compute delay, in control periods
+    lag_error: float = num(0.1, lo=0.0, hi=0.9)           # relative, the drives' time constant
+    led_error_m: float = num(0.0002, lo=0.0)              # each LED's place along the shaft
+    backlash_error: float = num(0.1, lo=0.0, hi=0.9)      # relative, the transmission's backlash
 
 
 @dataclass(frozen=True)

@@ -37,20 +37,25 @@ def test_object_stays_centred_and_sized_while_the_camera_travels_around_it(navig
     assert m["travel_angle_deg"] > 35.0
     assert m["distance_variation_ratio"] < 0.02
     assert m["features_lost_frames"] == 0 and m["frames"] == 249
-    # the positioning phase took it from 74 px off-centre and 14 % small to the goal
-    s, t, K = np.array(task.true_s), np.array(task.history.frame_t), task.intrinsics
-    centre_px = np.hypot(K.fx * s[:, 0], K.fy * s[:, 1])
+    # the positioning phase took it from 74 px off-centre and 14 % small to the goal: the
+    # principal point the law believes (calibration.py), in true pixels
+    s, t, K, Kb = np.array(task.true_s), np.array(task.history.frame_t), task.intrinsics, task.believed_intrinsics
+    centre_px = np.hypot(K.fx * s[:, 0] + K.cx - Kb.cx, K.fy * s[:, 1] + K.cy - Kb.cy)
     assert centre_px[0] > 50 and s[0, 2] / task.L_star < 0.9
     assert centre_px[(t > 2.5) & (t < 3.0)].max() < 0.5
-    # vision agrees with the truth: centre within the pixel grid, L_L short by the pixel-centre bias
-    err = (np.array(task.measured_s) - s) * [K.fx, K.fy, K.fy]
+    # vision agrees with the truth in pixels (its features are normalised with the believed
+    # intrinsics, the truth's with the true ones): centre within the pixel grid, L_L short by the
+    # pixel-centre bias
+    pixels = lambda f, K: np.column_stack([K.fx * f[:, 0] + K.cx, K.fy * f[:, 1] + K.cy, K.fy * f[:, 2]])
+    err = pixels(np.array(task.measured_s), Kb) - pixels(s, K)
     assert np.abs(err[:, :2]).max() < 0.7 and -2.5 < err[:, 2].min() and err[:, 2].max() < 0.5
 
 
 def test_travel_lag_is_the_depth_estimate_error_in_closed_form():
     """Steady travel needs v_x = V and x_dot = -V / z - z* w_y / z* = 0, while the feed-forward's
-    orbit has radius z*: the hybrid law settles at e_x = V (1/z* - 1/z) / lambda (any gamma)."""
-    task, _ = run("controller.z_estimate_m=0.05", "run.duration_s=6.0")
+    orbit has radius z*: the hybrid law settles at e_x = V (1/z* - 1/z) / lambda (any gamma). The
+    formula has no calibration error: the camera's calibration is the truth here."""
+    task, _ = run("controller.z_estimate_m=0.05", "run.duration_s=6.0", "calibration.scale=0")
     ctl, V = task.scenario.controller, task.scenario.navigation.velocity_mps[0]
     t, s = np.array(task.history.frame_t), np.array(task.true_s)
     late = t > 4.5

@@ -26,9 +26,10 @@ def test_scenario_meets_its_criteria(tmp_path, capsys):
 
 
 def kinematic_sim(make_sim, *overrides):
-    """No latency, no compute delay, no noise, camera and control at 100 Hz."""
+    """No latency, no compute delay, no noise, camera and control at 100 Hz, the calibration the
+    truth (the overrides may set errors)."""
     return make_sim("laparoscope_centering", "camera.noise_std=0", "camera.latency_s=0", "controller.compute_delay_s=0",
-                    "camera.rate_hz=100", "controller.rate_hz=100", *overrides)
+                    "camera.rate_hz=100", "controller.rate_hz=100", "calibration.scale=0", *overrides)
 
 
 def true_depth(make_sim) -> float:

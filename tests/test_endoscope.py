@@ -26,7 +26,7 @@ def proportional():
 
 
 def test_repetitive_control_learns_the_breathing_within_four_periods(repetitive):
-    """Seeds 0-9 measured: residual 0.044-0.096 after learning, converged in 3 periods."""
+    """Seeds 0-9 measured: residual 0.045-0.091 after learning, converged in 3 periods."""
     assert repetitive["mode"] == "repetitive" and repetitive["backlash_compensation"] == "on"
     assert repetitive["rms_disturbance_px"] > 5.0                 # the liver really moves in the image
     assert repetitive["residual_ratio"] <= 0.12

@@ -25,7 +25,9 @@ def test_scenario_meets_its_criteria(krupa_run):
     sim, m = krupa_run
     failed = [str(c) for c in sim.scenario.expect if not c.holds(m)]
     assert not failed, (failed, m)
-    assert m["final_error_px"] < 1 and m["depth_error_mm"] < 1 and m["final_depth_error_mm"] < 1
+    # the depth within 2 mm: the LEDs' offsets believed 0.2 mm off each (calibration.py) give
+    # 0.3-1.5 mm over seeds 0-9, against 0.08 mm with the offsets as built
+    assert m["final_error_px"] < 1 and m["depth_error_mm"] < 2 and m["final_depth_error_mm"] < 2
     assert m["jw_stable"] and m["detection_precision"] >= 0.99 and m["detection_recall"] >= 0.98
     assert sim.stages.stage == "position" and m["retrieval_time_s"] > 0
     assert m["joint_limit_violations"] == 0 and m["velocity_limit_violations"] == 0
@@ -90,13 +92,15 @@ def test_blink_filter_rejects_static_and_off_frequency_lights():
 @pytest.mark.parametrize("depth_mm", [8.0, 10.0, 20.0, 30.0, 40.0])
 def test_cross_ratio_depth_matches_truth(krupa_run, depth_mm):
     """The instrument held still (gains 0, J_w given) at depths from 8 to 40 mm. (At 5 mm the
-    shaft's end hides a spot from this camera, so the spot centre is lost, reported as lost.)"""
+    shaft's end hides a spot from this camera, so the spot centre is lost, reported as lost.) The
+    LEDs' offsets as built (calibration.scale = 0): the geometry's own accuracy."""
     done, _ = krupa_run
     q = done.plant.q.copy()
     q[2] += done.true_depth() - depth_mm / 1e3
     jw = done.stages.jw_hat.reshape(-1).tolist()
     sim = make_simulation(load("krupa_retrieval", (f"instrument.q0={q.tolist()}", f"controller.jw_px_per_rad={jw}",
-                                                   "controller.gain=0", "controller.depth_gain=0")))
+                                                   "controller.gain=0", "controller.depth_gain=0",
+                                                   "calibration.scale=0")))
     sim.run(0.3)
     truth = sim.true_depth()
     assert truth == pytest.approx(depth_mm / 1e3, abs=2e-3)
@@ -111,7 +115,8 @@ def test_at_5_mm_the_occluded_pattern_is_reported_lost_not_guessed(krupa_run):
     q[2] += done.true_depth() - 0.005
     sim = make_simulation(load("krupa_retrieval", (f"instrument.q0={q.tolist()}",
                                                    f"controller.jw_px_per_rad={done.stages.jw_hat.reshape(-1).tolist()}",
-                                                   "controller.gain=0", "controller.depth_gain=0")))
+                                                   "controller.gain=0", "controller.depth_gain=0",
+                                                   "calibration.scale=0")))
     sim.run(0.3)
     laser = [f for f in sim.frames[2:] if f["group"] == "laser"]
     assert all(f["detection"].features is None for f in laser) and sim.depth is None

@@ -61,7 +61,7 @@ def test_unknown_section_suggests_the_nearest(tmp_path):
     ("camera.cx=400", "camera.cx", "a principal point inside the image"),
     ("robot.q0=[]", "robot.q0", "a list of 4 finite numbers"),
     ("controller.dof=3", "controller.dof", "one of 2, 4"),
-    ("controller.intrinsics=[0, 0, 0, 0]", "controller.intrinsics", "fx > 0"),
+    ("calibration.focal_error=0.6", "calibration.focal_error", "<= 0.5"),
     ("laser.aim_m=[0.06, 0.04, 0.16]", "laser.aim_m", "a point other than laser.origin_m"),
     ("run.duration_s=0.01", "run.duration_s", "more than camera.latency_s"),
     ("phantom.organ_texture='phantoms/liver.obj'", "phantom.organ_texture", "an image file"),

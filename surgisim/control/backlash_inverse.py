@@ -4,8 +4,8 @@ reverses only b after the reversal; adding +b/2 while the command rises and -b/2
 takes the play up at once. The direction changes only once the command has moved back by more
 than a tolerance from its last extreme (a hysteresis, so that measurement noise around a still
 command does not make the motor jump by b every frame). Before the first move the offset is 0:
-the deadband starts centred on the motors. Motor units (rad) throughout; b is a calibration
-value, not the true backlash."""
+the deadband starts centred on the motors. Motor units (rad) throughout; b is an estimate (the
+endoscope identifies it: control/endoscope_servo.py), not the true backlash."""
 import numpy as np
 
 

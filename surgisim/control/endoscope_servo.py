@@ -9,16 +9,20 @@ rates are integrated into the setpoint, q_c <- q_c + T q_dot.
 
 Identification (the organ still): from the start q0, stages of settle_s each: hold (the tracker
 takes its template), motor 1 + preload (beyond the backlash band, so that the next move is
-transmitted whole), motor 1 + step, then the same for motor 2; each move is a ramp over the first
-half of its stage (a jump would leave the tracker's search window). At the end of a preload and of a
-step the latest frame's (s, encoders) is recorded; column i of J_hat (px/rad) is the pixel change
-over the encoder change of motor i.
+transmitted whole), motor 1 + step, motor 1 back by the step plus half the calibrated backlash (a
+reversal: the compensation's jump and the rest of the move cross the play, then the image
+follows), then the same for motor 2; each move is a ramp over the
+first half of its stage (a jump would leave the tracker's search window). At the end of each stage
+the latest frame's (s, encoders) is recorded; column i of J_hat (px/rad) is the pixel change over
+the encoder change of motor i's step, and motor i's backlash b_i the encoder travel of the
+reversal that the image did not follow: b_i = J_i . ds / |J_i|^2 - dq_i (a reversal test; the
+calibrated b only sizes the move). The compensation and the play operator use the identified b.
 
 Servo: e = s* - s (px), q_dot = gain J_hat^-1 (e + u_rep) (rad/s), u_rep = 0 in "proportional"
 mode and control/repetitive.py's output in "repetitive" mode, with the breathing period estimated
 online from the disturbance the controller can infer, d = s - J_hat (p - p at the servo's
 start), p the motor positions the cables are believed to transmit (the encoders through a play
-operator of the calibrated backlash width: the inverse deadband's jumps are not bending), the
+operator of the identified backlash width: the inverse deadband's jumps are not bending), the
 nominal period until it shows. A lost patch: the setpoint holds and the repetitive memory
 records e = 0. With compensation on, the setpoint goes through control/backlash_inverse.py.
 """
@@ -34,7 +38,7 @@ from surgisim.prediction.period import estimate_period
 
 MIN_STEP_PX = 2.0       # an identification step must move the image at least this much
 MAX_CONDITION = 50.0    # ... and the two columns must not be nearly parallel
-STAGES = ("hold", "preload_1", "step_1", "preload_2", "step_2")
+STAGES = ("hold", "preload_1", "step_1", "back_1", "preload_2", "step_2", "back_2")
 RAMP_FRACTION = 0.5          # each identification move ramps over this part of its stage (the tracker follows)
 REVERSAL_TOLERANCE = 0.002   # rad of motor: the compensation's hysteresis (about 0.2 degrees of bending)
 PERIOD_REFRESH = 5           # servo periods between period estimates (0.2 s at 25 Hz: a breath takes 3-5 s)
@@ -44,8 +48,8 @@ PERIOD_REFRESH = 5           # servo periods between period estimates (0.2 s at 
 class ServoParams:
     """mode "proportional" or "repetitive"; gain 1/s; desired_px (u, v); period_s T; repetitive
     gain k_r, Q taps, lead (control periods); the nominal and admissible breathing periods (s);
-    backlash_rad the calibrated backlash b (rad of motor), compensate whether the setpoints go through the
-    inverse deadband; identification preload_rad, step_rad, settle_s."""
+    backlash_rad the calibrated backlash b (rad of motor: the reversal's size), compensate whether the
+    setpoints go through the inverse deadband; identification preload_rad, step_rad, settle_s."""
 
     mode: str
     gain: float
@@ -74,6 +78,7 @@ class EndoscopeServo:
         self.encoders = np.array(q0, dtype=float)
         self.samples: dict = {}                 # stage -> (uv, encoders) at its end
         self.J_hat: np.ndarray | None = None
+        self.backlash_hat: np.ndarray | None = None   # identified per motor (rad)
         self.stage = STAGES[0]
         self._move: tuple | None = None          # (start s, setpoint before, move) of the stage's ramp
         max_period = int(np.ceil(params.period_range_s[1] / params.period_s))
@@ -104,32 +109,42 @@ class EndoscopeServo:
                 return
             self.stage = STAGES[index]
             motor = 0 if self.stage.endswith("1") else 1
-            self._move = (index * self.p.settle_s, self.q_cmd.copy(), np.eye(2)[motor]
-                          * (self.p.preload_rad if self.stage.startswith("preload") else self.p.step_rad))
+            size = {"preload": self.p.preload_rad, "step": self.p.step_rad,
+                    "back": -(self.p.step_rad + self.p.backlash_rad / 2.0)}[self.stage.partition("_")[0]]
+            self._move = (index * self.p.settle_s, self.q_cmd.copy(), np.eye(2)[motor] * size)
         if self._move is not None:
             start, q, move = self._move
             self.q_cmd = q + move * min(1.0, (t - start) / (RAMP_FRACTION * self.p.settle_s))
 
     def _finish_identification(self) -> None:
-        """J_hat from the two steps; the stage "failed" (the motors hold) when the patch was lost
-        during a move, a step moved the image less than MIN_STEP_PX (the play swallowed it) or the
-        columns are nearly parallel (condition number over MAX_CONDITION)."""
-        columns = []
+        """J_hat from the two steps, the backlash from the two reversals; the stage "failed" (the
+        motors hold) when the patch was lost during a move, a step or a reversal moved the image
+        less than MIN_STEP_PX (the play swallowed it) or the columns are nearly parallel
+        (condition number over MAX_CONDITION)."""
+        columns, widths = [], []
         for motor in (1, 2):
-            before, after = self.samples.get(f"preload_{motor}"), self.samples.get(f"step_{motor}")
-            if before is None or after is None:
+            before, after, back = (self.samples.get(f"{stage}_{motor}") for stage in ("preload", "step", "back"))
+            if before is None or after is None or back is None:
                 self._fail(f"the patch was lost during motor {motor}'s move")
                 return
-            if np.linalg.norm(after[0] - before[0]) < MIN_STEP_PX:
-                self._fail(f"motor {motor}'s step moved the image {np.linalg.norm(after[0] - before[0]):.2f} px "
-                           f"(< {MIN_STEP_PX:g}): the backlash took it up")
-                return
-            columns.append((after[0] - before[0]) / (after[1][motor - 1] - before[1][motor - 1]))
+            for move, (a, b) in (("step", (before, after)), ("reversal", (after, back))):
+                if np.linalg.norm(b[0] - a[0]) < MIN_STEP_PX:
+                    self._fail(f"motor {motor}'s {move} moved the image {np.linalg.norm(b[0] - a[0]):.2f} px "
+                               f"(< {MIN_STEP_PX:g}): the backlash took it up")
+                    return
+            column = (after[0] - before[0]) / (after[1][motor - 1] - before[1][motor - 1])
+            transmitted = column @ (back[0] - after[0]) / (column @ column)
+            widths.append(max(0.0, transmitted - (back[1][motor - 1] - after[1][motor - 1])))
+            columns.append(column)
         J = np.column_stack(columns)
         if np.linalg.cond(J) > MAX_CONDITION:
             self._fail(f"the two motors move the image along nearly one line (condition {np.linalg.cond(J):.0f})")
             return
         self.J_hat = J
+        self.backlash_hat = np.array(widths)
+        self.play.width = self.backlash_hat
+        if self.compensation is not None:
+            self.compensation.half = self.backlash_hat / 2.0
         self.stage = "servo"
 
     def _fail(self, why: str) -> None:

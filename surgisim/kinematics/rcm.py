@@ -27,12 +27,15 @@ FEASIBLE_ROWS = [3, 4, 5, 2]
 
 
 class FulcrumHolder:
-    """Kinematics of the 4-DOF holder: tool pose, Jacobians, the feasible-twist map."""
+    """Kinematics of the 4-DOF holder: tool pose, Jacobians, the feasible-twist map.
 
-    def __init__(self, urdf: Path, tool_frame: str, wMt: np.ndarray):
+    wMt places the URDF's root (the trocar frame) in the world; tool_offset (4x4), when given,
+    moves the tool frame on its link, tool -> tool E (a believed hand-eye transform,
+    calibration.py)."""
+
+    def __init__(self, urdf: Path, tool_frame: str, wMt: np.ndarray, tool_offset: np.ndarray | None = None):
         with quiet_c_output():
             self.model = pin.buildModelFromUrdf(str(urdf))
-        self.data = self.model.createData()
         names = tuple(self.model.names[1:])
         if names != JOINTS:
             raise ValueError(f"{urdf}: expected joints {JOINTS}, found {names}")
@@ -40,6 +43,11 @@ class FulcrumHolder:
             frames = [f.name for f in self.model.frames if f.type == pin.FrameType.BODY]
             raise ValueError(f"{urdf}: no frame {tool_frame!r} (links: {', '.join(frames)})")
         self.tool_id = self.model.getFrameId(tool_frame)
+        if tool_offset is not None:
+            tool = self.model.frames[self.tool_id]
+            self.tool_id = self.model.addFrame(pin.Frame(f"{tool_frame}_believed", tool.parentJoint, self.tool_id,
+                                                         tool.placement * pin.SE3(tool_offset), pin.FrameType.OP_FRAME))
+        self.data = self.model.createData()
         self.tip_id = self.model.getFrameId(TIP_FRAME)
         self.wMt = np.asarray(wMt, dtype=float)
         self.lower = self.model.lowerPositionLimit.copy()

@@ -69,7 +69,7 @@ LANDMARK_RGBA = {"landmark_a": (0.1, 0.2, 0.9, 1.0), "landmark_b": (0.1, 0.8, 0.
 class Alignment(Loop):
     def __init__(self, scenario, recorder=None):
         super().__init__(scenario, scenario.run.physics_dt_s, recorder)
-        self.load_holder_world("instrument", "tip", "instrument.urdf")
+        self.load_holder_world("instrument", "tip", "instrument.urdf", camera_on_tool=False)
         sc = scenario
         self.wMc = look_at(np.array(sc.camera.eye_m), np.array(sc.camera.target_m))
         self.landmarks = {}

@@ -47,7 +47,7 @@ from surgisim.linalg import homogeneous, rpy_matrix
 from surgisim.parts import Measurement
 from surgisim.plants.free_camera import FreeCamera
 from surgisim.runner import Loop
-from surgisim.sections import BarePhantom, Camera, Faults, Task
+from surgisim.sections import BarePhantom, Calibration, Camera, Faults, Task
 from surgisim.tasks.krupa import look_at
 from surgisim.world.scene import Scene, pb
 
@@ -304,7 +304,7 @@ class Berry(Loop):
 
         self.velocity = np.array(nav.velocity_mps)
         self.beta = projection_angle(self.velocity, nav.axis)
-        self.L_star = ctl.desired_size_px / length_scale_px(self.intrinsics, self.beta)
+        self.L_star = ctl.desired_size_px / length_scale_px(self.believed_intrinsics, self.beta)
         self.s_star = np.array([0.0, 0.0, self.L_star])
         self.M = equilibrium_interaction(self.L_star, ctl.z_estimate_m)
         self.H = twist_basis(ctl.z_estimate_m)
@@ -326,7 +326,7 @@ class Berry(Loop):
 
     def process(self, frame: Frame) -> None:
         """Vision on a delivered frame; the truth at its exposure goes to the history."""
-        self.detection = detect_object(frame.image, self.scenario.vision, self.intrinsics, self.beta)
+        self.detection = detect_object(frame.image, self.scenario.vision, self.believed_intrinsics, self.beta)
         found = self.detection.box is not None
         self.features_lost_frames += not found
         self.true_s.append(frame.truth["s"])
@@ -356,6 +356,6 @@ class Berry(Loop):
 
 
 TASK = Task("berry", {"phantom": BarePhantom, "object": UnknownObject, "camera": Camera, "start": CameraStart,
-                    "navigation": Navigation, "controller": BerryController, "vision": HsvRange, "run": FrameRun,
-                    "faults": Faults},
+                    "navigation": Navigation, "controller": BerryController, "vision": HsvRange,
+                    "calibration": Calibration, "run": FrameRun, "faults": Faults},
             METRICS, Berry, "surgisim.viz.berry:BerryRecorder", checks=(check_berry,))

@@ -5,11 +5,11 @@ The liver moves with breathing (world/phantom.py MovingOrgan, world/motion.py), 
 painted mark; the camera on the holder finds it by colour (vision/colour.py). The controller
 (control/compensation.py) moves trocar_pitch and trocar_yaw. Its Jacobian is the calibrated
 model's at the start, J = L(s*, Z_hat) J_c(q0) (pixels per joint rad: the point interaction
-matrix with the calibration intrinsics and the depth estimate, the camera Jacobian from the
-encoders), estimated once; the
-disturbance it learns from is the measured pixel minus J (q - q0), never the organ's motion.
-Its lead (from a command to the joints' response) is what the controller knows of its own loop:
-the compute delay plus the drives' time constant it believes (controller.time_constant_s).
+matrix with the believed intrinsics and the depth estimate, the camera Jacobian of the believed
+holder model at the start encoders), estimated once; the disturbance it learns from is the
+measured pixel minus J (q - q0), never the organ's motion. Its lead (from a command to the
+joints' response) is what the controller believes of its own loop: the compute delay plus the
+drives' time constant, each as calibrated ([calibration], calibration.py).
 
 Ground truth, for metrics only (after settle_s: the motion's start and ramp plus 3 periods of
 the motion's breathing rate): the mark's true pixel against the goal (residual), its pixel seen from the start pose
@@ -24,7 +24,6 @@ import numpy as np
 
 from surgisim import metrics as m
 from surgisim.camera.acquisition import Frame
-from surgisim.camera.model import Intrinsics
 from surgisim.checks import check_loop
 from surgisim.control.compensation import CompensationParams, Compensator, JointCompensation
 from surgisim.errors import ScenarioError
@@ -35,7 +34,7 @@ from surgisim.prediction import trust
 from surgisim.prediction.harmonic import HarmonicPredictor
 from surgisim.prediction.make import make_predictor
 from surgisim.runner import Loop
-from surgisim.sections import Camera, Faults, OrganMotion, Phantom, Robot, Run, TargetMark, TargetVision, Task, Timing
+from surgisim.sections import Calibration, Camera, Faults, OrganMotion, Phantom, Robot, Run, TargetMark, TargetVision, Task, Timing
 from surgisim.vision.colour import colour_marker, find_marker
 from surgisim.world.motion import rhythms
 
@@ -47,10 +46,9 @@ class CompensationController(Timing):
     the predicted disturbance), with the predictor "harmonic" (prediction/harmonic.py),
     "repetitive" (one period back) or "last_sample" (none). breathing_hz and heart_hz are the
     nominal rates the trackers start from and the repetitive predictor's period uses (0: that
-    component is not modelled). The Jacobian is the calibrated model's at the start (the
-    intrinsics and the depth estimate depth_m, both possibly wrong), towards desired_px; its lead
-    is compute_delay_s plus the drives' lag it believes (time_constant_s, which also smooths the
-    fed-forward rate)."""
+    component is not modelled). The Jacobian is the believed model's at the start (calibration.py,
+    with the depth estimate depth_m), towards desired_px; its lead is the believed compute delay
+    plus the believed drives' lag (which also smooths the fed-forward rate)."""
 
     mode: str = choice("predictive", "feedback", "predictive")
     predictor: str = choice("harmonic", "harmonic", "repetitive", "last_sample")
@@ -58,9 +56,7 @@ class CompensationController(Timing):
     breathing_hz: float = num(0.25, lo=0.0)
     heart_hz: float = num(0.0, lo=0.0)
     depth_m: float = num(0.07, lo=0.0, lo_open=True)
-    desired_px: tuple = vector([], n=2)                  # empty: the image centre
-    intrinsics: tuple = vector([], n=4)                  # calibration [fx, fy, cx, cy]; empty: the true camera's
-    time_constant_s: float = num(0.0, lo=0.0)            # the drives' lag the controller believes, s
+    desired_px: tuple = vector([], n=2)                  # empty: the believed principal point
 
 
 def check_breathing(where: str, s) -> None:
@@ -95,23 +91,23 @@ def settle_s(scenario) -> float:
 class Breathing(Loop):
     def __init__(self, scenario, recorder=None):
         super().__init__(scenario, scenario.run.physics_dt_s, recorder)
-        self.load_holder_world("robot", scenario.robot.camera_frame, "robot.camera_frame")
+        self.load_holder_world("robot", scenario.robot.camera_frame, "robot.camera_frame", camera_on_tool=True)
         sc = scenario
         self.rP = self.add_target_mark()       # the mark in the organ's rest frame
         self.detector = colour_marker(sc.vision.hue, sc.vision)
         ctl, c = sc.controller, sc.camera
-        calibration = Intrinsics(*ctl.intrinsics, c.width, c.height) if ctl.intrinsics else self.intrinsics
+        calibration = self.believed_intrinsics
         self.desired_px = np.array(ctl.desired_px or (calibration.cx, calibration.cy))
         self.q_ref = self.plant.q.copy()
-        self.wMc_ref = self.plant.holder.tool_pose(self.q_ref)
-        Jc, _ = self.plant.holder.jacobians(self.q_ref)
+        self.wMc_ref = self.plant.camera_pose()      # truth, for the disturbance
+        Jc, _ = self.model.jacobians(self.q_ref)
         J = (interaction_pixel(self.desired_px, ctl.depth_m, calibration) @ Jc)[:, INPUTS]
         px_per_m = calibration.fx / ctl.depth_m
         dt = 1.0 / c.rate_hz
-        self.lead_s = ctl.compute_delay_s + ctl.time_constant_s
+        self.lead_s = self.believed_delay_s + self.believed_lag_s
         predictors = [make_predictor(ctl.predictor, dt, ctl.breathing_hz, ctl.heart_hz, px_per_m) for _ in range(2)]
         params = CompensationParams(ctl.mode, ctl.gain, self.lead_s, self.desired_px, 1.0 / ctl.rate_hz,
-                                    round(ctl.compute_delay_s * ctl.rate_hz), dt, smoothing_s=ctl.time_constant_s,
+                                    round(self.believed_delay_s * ctl.rate_hz), dt, smoothing_s=self.believed_lag_s,
                                     trust_memory_s=trust.memory_s(ctl.heart_hz, ctl.breathing_hz))
         self.compensator = Compensator(params, J, self.q_ref[INPUTS], predictors)
         self.controller = JointCompensation(self.compensator, INPUTS, "mark")
@@ -193,6 +189,6 @@ class Breathing(Loop):
 
 
 TASK = Task("breathing", {"robot": Robot, "camera": Camera, "phantom": Phantom, "motion": OrganMotion,
-                        "target": TargetMark, "vision": TargetVision, "controller": CompensationController, "run": Run,
-                        "faults": Faults},
+                        "target": TargetMark, "vision": TargetVision, "controller": CompensationController,
+                        "calibration": Calibration, "run": Run, "faults": Faults},
             METRICS, Breathing, "surgisim.viz.breathing:BreathingRecorder", checks=(check_loop, check_breathing), settle_s=settle_s)

@@ -11,12 +11,11 @@ import numpy as np
 
 from surgisim import metrics as m
 from surgisim.camera.acquisition import Frame
-from surgisim.camera.model import Intrinsics
 from surgisim.checks import check_loop
 from surgisim.fields import choice, num, vector
 from surgisim.parts import ControlContext, build_part
 from surgisim.runner import Loop, Rows
-from surgisim.sections import Camera, Faults, Phantom, Robot, Run, Task, Timing
+from surgisim.sections import Calibration, Camera, Faults, Phantom, Robot, Run, Task, Timing
 from surgisim.world.lights import LaserPointer
 
 
@@ -39,11 +38,10 @@ class Vision:
 @dataclass(frozen=True)
 class Controller(Timing):
     """The law (parts.py: "package.module:Class", the bundled point IBVS by default; its own keys
-    join this table), the spot's goal and the calibration the law is given."""
+    join this table) and the spot's goal."""
 
     law: str = choice("surgisim.control.ibvs:PointIBVS")
-    desired_px: tuple = vector([], n=2)  # empty: the image centre (cx, cy) of the calibration
-    intrinsics: tuple = vector([], n=4)  # calibration [fx, fy, cx, cy]; empty: the true camera's
+    desired_px: tuple = vector([], n=2)  # empty: the believed principal point (cx, cy)
 
 
 #: The metrics a run reports (the names [expect] may use), in print order.
@@ -54,7 +52,7 @@ METRICS = ("initial_error_px", "final_error_px", "final_measured_error_px", "set
 class Centering(Loop):
     def __init__(self, scenario, recorder=None):
         super().__init__(scenario, scenario.run.physics_dt_s, recorder)
-        self.load_holder_world("robot", scenario.robot.camera_frame, "robot.camera_frame")
+        self.load_holder_world("robot", scenario.robot.camera_frame, "robot.camera_frame", camera_on_tool=True)
         sc = scenario
         self.laser = LaserPointer(self.scene, sc.laser.origin_m, sc.laser.aim_m, sc.laser.spot_radius_m)
         self.controller = self.make_controller()
@@ -63,13 +61,12 @@ class Centering(Loop):
         self.true_px = Rows()         # per processed frame: (u, v), or nan when out of view (truth)
 
     def make_controller(self):
-        """The [controller] table's law (parts.py), told the holder's model, the calibration the
-        scenario gives (the true intrinsics by default) and the spot's goal self.desired_px."""
+        """The [controller] table's law (parts.py), told the holder's model and the intrinsics as
+        calibrated (beliefs: calibration.py) and the spot's goal self.desired_px."""
         sc = self.scenario
-        c, ctl = sc.camera, sc.controller
-        calibration = Intrinsics(*ctl.intrinsics, c.width, c.height) if ctl.intrinsics else self.intrinsics
+        ctl, calibration = sc.controller, self.believed_intrinsics
         self.desired_px = np.array(ctl.desired_px or (calibration.cx, calibration.cy))
-        self.context = ControlContext(1.0 / ctl.rate_hz, self.plant.holder, calibration, {"spot": self.desired_px})
+        self.context = ControlContext(1.0 / ctl.rate_hz, self.model, calibration, {"spot": self.desired_px})
         return build_part(ctl, "controller", "law", sc.source, self.context)
 
     def true_spot_px(self, wMc: np.ndarray) -> np.ndarray:
@@ -108,5 +105,6 @@ class Centering(Loop):
 
 
 TASK = Task("centering", {"robot": Robot, "camera": Camera, "phantom": Phantom, "laser": Laser, "vision": Vision,
-                        "controller": Controller, "run": Run, "faults": Faults}, METRICS, Centering,
+                        "controller": Controller, "calibration": Calibration, "run": Run, "faults": Faults},
+            METRICS, Centering,
             "surgisim.viz.centering:CenteringRecorder", checks=(check_loop,))

@@ -30,10 +30,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from surgisim import metrics as m
+from surgisim import calibration, metrics as m
 from surgisim.camera.acquisition import Frame
 from surgisim.checks import check_lens, whole_steps
-from surgisim.control.endoscope_servo import EndoscopeServo, ServoParams
+from surgisim.control.endoscope_servo import STAGES, EndoscopeServo, ServoParams
 from surgisim.errors import ScenarioError, loading
 from surgisim.fields import choice, integer, num, path, vector
 from surgisim.kinematics.continuum import arc_pose, polar
@@ -42,7 +42,7 @@ from surgisim.linalg import homogeneous, rpy_matrix
 from surgisim.parts import Measurement
 from surgisim.plants.endoscope import CableEndoscope
 from surgisim.runner import Loop, Rows
-from surgisim.sections import BarePhantom, Camera, Faults, OrganMotion, Run, Task, Timing
+from surgisim.sections import BarePhantom, Calibration, Camera, Faults, OrganMotion, Run, Task, Timing
 from surgisim.vision.tracking import PatchParams, PatchTracker
 
 
@@ -87,8 +87,8 @@ class PatchVision:
 class EndoscopeController(Timing):
     """control/endoscope_servo.py: the law (gain 1/s), the repetitive controller (gain k_r, odd Q
     taps, lead, the nominal breathing rate it starts from, the periods it may estimate, s), the backlash
-    compensation and the backlash b it believes (motor rad), the identification moves (motor rad,
-    each stage settle_s)."""
+    compensation (with the backlash as calibrated: the transmission's off by calibration.backlash_error,
+    calibration.py), the identification moves (motor rad, each stage settle_s)."""
 
     mode: str = choice("repetitive", "repetitive", "proportional")
     gain: float = num(4.0, lo=0.0, lo_open=True)
@@ -100,7 +100,6 @@ class EndoscopeController(Timing):
     period_min_s: float = num(2.0, lo=0.0, lo_open=True, hi=60.0)   # breaths of at most a minute
     period_max_s: float = num(6.0, lo=0.0, lo_open=True, hi=60.0)
     backlash_compensation: str = choice("on", "on", "off")
-    backlash_rad: float = num(0.05, lo=0.0)
     identify_preload_rad: float = num(0.04, lo=0.0)
     identify_step_rad: float = num(0.02, lo=0.0, lo_open=True)
     identify_settle_s: float = num(0.32, lo=0.0, lo_open=True)
@@ -134,10 +133,10 @@ def check_endoscope(where: str, s) -> None:
     if ctl.identify_settle_s < loop:
         raise ScenarioError(f"{where}: controller.identify_settle_s: expected at least camera.latency_s + "
                             f"controller.compute_delay_s + a frame ({loop:g} s), got {ctl.identify_settle_s:g}")
-    identification = 5 * ctl.identify_settle_s
+    identification = len(STAGES) * ctl.identify_settle_s
     if mo.start_s < identification:
         raise ScenarioError(f"{where}: motion.start_s: expected the organ still until the identification is over "
-                            f"(>= 5 x controller.identify_settle_s = {identification:g} s), got {mo.start_s:g}")
+                            f"(>= {len(STAGES)} x controller.identify_settle_s = {identification:g} s), got {mo.start_s:g}")
     if not mo.breathing_hz > 0:
         raise ScenarioError(f"{where}: motion.breathing_hz: expected a breathing rate > 0 (the disturbance to "
                             f"reject), got {mo.breathing_hz:g}")
@@ -155,7 +154,7 @@ def check_endoscope(where: str, s) -> None:
 #: The flexible endoscope on the breathing liver (tasks/endoscope.py; per-period values are lists).
 METRICS = ("mode", "backlash_compensation", "rms_disturbance_px", "rms_residual_px", "residual_ratio", "residual_ratio_whole",
            "rms_residual_per_period_px", "residual_ratio_per_period", "periods_to_converge", "estimated_period_s",
-           "jacobian_relative_error", "tip_arc_error_m", "backlash_deg", "final_stage", "joint_limit_violations",
+           "jacobian_relative_error", "tip_arc_error_m", "backlash_deg", "backlash_estimate_error", "final_stage", "joint_limit_violations",
            "features_lost_frames", "frames", "sim_time_s", "wall_time_s", "realtime_factor", "renderer")
 
 SETTLE_PERIODS = 3       # breathing periods the repetitive controller learns before the overall residual
@@ -183,7 +182,7 @@ class Endoscope(Loop):
         self.controller = EndoscopeServo(ServoParams(
             ctl.mode, ctl.gain, tuple(self.desired_px), period, ctl.repetitive_gain, ctl.q_taps, ctl.lead_frames,
             1.0 / ctl.breathing_hz, (ctl.period_min_s, ctl.period_max_s),
-            ctl.backlash_rad, ctl.backlash_compensation == "on",
+            calibration.relative(sc.transmission.backlash_rad, self.errors.backlash), ctl.backlash_compensation == "on",
             ctl.identify_preload_rad, ctl.identify_step_rad, ctl.identify_settle_s), self.plant.encoders())
         self.tracker: PatchTracker | None = None
         self.rP: np.ndarray | None = None          # the target in the organ's rest frame (truth)
@@ -281,6 +280,8 @@ class Endoscope(Loop):
         if ctl.J_hat is not None and self.bend_ref is not None:
             J = self.true_jacobian()
             out["jacobian_relative_error"] = float(np.linalg.norm(ctl.J_hat - J) / np.linalg.norm(J))
+        if ctl.backlash_hat is not None and sc.transmission.backlash_rad > 0:
+            out["backlash_estimate_error"] = float(np.abs(ctl.backlash_hat / sc.transmission.backlash_rad - 1).max())
         mo = sc.motion
         t = np.array(self.history.frame_t)
         if self.wMc_ref is not None and len(t) and t[-1] >= mo.start_s + mo.ramp_s + 1.0 / mo.breathing_hz:
@@ -299,5 +300,6 @@ class Endoscope(Loop):
 
 TASK = Task("endoscope", {"endoscope": FlexibleScope, "transmission": CableSection, "camera": Camera,
                         "phantom": BarePhantom, "motion": OrganMotion, "vision": PatchVision,
-                        "controller": EndoscopeController, "run": Run, "faults": Faults}, METRICS, Endoscope,
+                        "controller": EndoscopeController, "calibration": Calibration, "run": Run, "faults": Faults},
+            METRICS, Endoscope,
             "surgisim.viz.endoscope:EndoscopeRecorder", checks=(check_endoscope,), settle_s=settle_s)

@@ -16,8 +16,9 @@ From tracking.start_s the compensator (control/compensation.py) drives the tip, 
 Each laser frame with the spot centre and the mark gives one sample of the three rows (250 Hz). The goal
 y* is y at the take-over: the tip keeps its offset from the target. The law's tip velocity goes
 to the pitch, yaw and insertion joints through the tip's position Jacobian (the roll held).
-The controller's calibration: the camera's pose and intrinsics (exact here), the holder's model
-and the LEDs' offsets.
+The controller's calibration, each a belief apart from the truth ([calibration], calibration.py):
+the camera's pose (its registration to the robot) and intrinsics, the holder's model (the trocar
+frame), the LEDs' offsets, the compute delay and the drives' lag.
 
 Ground truth, for metrics only, from the take-over: the mark's centre carried by the organ (the
 target; its motion is the disturbance), the relative motion of the tip and the target (the
@@ -39,7 +40,7 @@ from surgisim.fields import choice, num, vector
 from surgisim.prediction import trust
 from surgisim.prediction.harmonic import HarmonicPredictor, OscillatorBank
 from surgisim.prediction.make import make_predictor
-from surgisim.sections import Faults, FixedCamera, Instrument, OrganMotion, Phantom, Run, TargetMark, TargetVision, Task
+from surgisim.sections import Calibration, Faults, FixedCamera, Instrument, OrganMotion, Phantom, Run, TargetMark, TargetVision, Task
 from surgisim.tasks import krupa
 from surgisim.tasks.krupa import BlinkVision, Krupa, KrupaStages, Lights, check_krupa
 from surgisim.vision.colour import colour_marker, find_marker
@@ -61,8 +62,8 @@ class Tracking:
     compensator (control/compensation.py) keeps the tip where it is then relative to the target
     mark, by controller.mode's law; predictor, gain (1/s) and the nominal rates (Hz) as the
     breathing task's [controller]; the harmonic bank's harmonics and process noise; the lead of
-    the prediction is controller.compute_delay_s + time_constant_s (which also smooths the
-    fed-forward rate)."""
+    the prediction is the believed compute delay plus the believed drives' lag (which also smooths
+    the fed-forward rate; calibration.py)."""
 
     predictor: str = choice("harmonic", "harmonic", "repetitive", "last_sample")
     gain: float = num(30.0, lo=0.0, lo_open=True)
@@ -71,7 +72,6 @@ class Tracking:
     start_s: float = num(1.5, lo=0.0)
     harmonics: tuple = vector([3, 6], n=2, lo=1)              # the bank's breathing and heart harmonics
     process_std: tuple = vector([5e-5, 4.5e-4], n=2, lo=0.0)  # their random walks, m/sqrt(s)
-    time_constant_s: float = num(0.0, lo=0.0)                # the drives' lag the controller believes, s
 
 
 def check_heart(where: str, s) -> None:
@@ -142,8 +142,8 @@ class HeartTracking(Krupa):
         if blob is None or blob.clipped:
             self.mark_lost_frames += 1
             return det
-        wMtip = self.plant.holder.tool_pose(frame.encoders)
-        P = beam_point(self.wMc, self.intrinsics, self.centre.value, wMtip)
+        wMtip = self.model.tool_pose(frame.encoders)
+        P = beam_point(self.wMc_believed, self.believed_intrinsics, self.centre.value, wMtip)
         if self.compensator is None:          # the organ is still until the take-over: its surface
             self.surface.append(P)
         self.sample = (t, wMtip[:3, 3], P, np.array([blob.u, blob.v]))
@@ -156,7 +156,7 @@ class HeartTracking(Krupa):
     def features(self, sample: tuple) -> tuple[np.ndarray, np.ndarray]:
         """(x, y) = (p, T - p) of a sample (t, p, P, mark pixel)."""
         _, p, P, mark_px = sample
-        T = target_point(self.wMc, self.intrinsics, mark_px, P, self.normal)
+        T = target_point(self.wMc_believed, self.believed_intrinsics, mark_px, P, self.normal)
         return p, T - p
 
     # --- control --------------------------------------------------------------------------------
@@ -172,16 +172,17 @@ class HeartTracking(Krupa):
         t = self.sample[0]
         x, y = self.features(self.sample)
         sample_s = 2.0 / sc.camera.rate_hz
-        self.lead_s = ctl.compute_delay_s + tr.time_constant_s
+        self.lead_s = self.believed_delay_s + self.believed_lag_s
         params = CompensationParams(ctl.mode, tr.gain, self.lead_s, y.copy(), 1.0 / ctl.rate_hz,
-                                    round(ctl.compute_delay_s * ctl.rate_hz), sample_s, smoothing_s=tr.time_constant_s,
+                                    round(self.believed_delay_s * ctl.rate_hz), sample_s, smoothing_s=self.believed_lag_s,
                                     trust_memory_s=trust.memory_s(tr.heart_hz, tr.breathing_hz))
         self.compensator = Compensator(params, -np.eye(3), x, self.predictors)
         self.compensator.measure(t, x, y, (0, 1, 2))
         # truth at the take-over
         self.t_ref = self.t
         self.x_ref = x
-        return TipCompensation(self.compensator, self.plant.holder, DRIVEN)
+        self.T_ref = x + y                     # the target as measured at the take-over
+        return TipCompensation(self.compensator, self.model, DRIVEN)
 
     def ready(self, t: float) -> bool:
         """The take-over: from tracking.start_s, once positioned, with a sample of the target."""
@@ -249,7 +250,7 @@ class HeartTracking(Krupa):
             offsets = 1e3 * np.array(offsets)
             out["spot_to_target_rms_mm"] = m.rms(offsets - offsets.mean(axis=0))
         # the predicted target motion at its horizon against the true one, both from the take-over
-        errors = [(r["target_hat"] - target[0]) - (self.true_target(r["predicted_for"]) - self.true_target(self.t_ref))
+        errors = [(r["target_hat"] - self.T_ref) - (self.true_target(r["predicted_for"]) - self.true_target(self.t_ref))
                   for r in self.track if "target_hat" in r and settle <= r["predicted_for"] < min(step_t, self.t)]
         if errors:
             out["prediction_rms_mm"] = m.rms(1e3 * np.array(errors))
@@ -287,7 +288,7 @@ class HeartTracking(Krupa):
 
 TASK = Task("heart", {"instrument": Instrument, "camera": FixedCamera, "phantom": Phantom, "motion": OrganMotion,
                     "lights": Lights, "vision": BlinkVision, "target": TargetMark, "target_vision": TargetVision,
-                    "controller": HeartController, "tracking": Tracking, "run": Run,
+                    "controller": HeartController, "tracking": Tracking, "calibration": Calibration, "run": Run,
                     "faults": Faults}, METRICS, HeartTracking,
             "surgisim.viz.heart:HeartRecorder", checks=(check_loop, check_fixed_camera, check_krupa, check_heart),
             settle_s=settle_s)

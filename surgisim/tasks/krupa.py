@@ -21,7 +21,7 @@ from surgisim.parts import Measurement as PartsMeasurement
 from surgisim.fields import integer, num, vector
 from surgisim.linalg import cross3, homogeneous
 from surgisim.runner import Loop
-from surgisim.sections import Faults, FixedCamera, Instrument, Phantom, Run, Task, Timing
+from surgisim.sections import Calibration, Faults, FixedCamera, Instrument, Phantom, Run, Task, Timing
 from surgisim.vision.blink import BlinkDetector, BlinkParams
 from surgisim.vision.cross_ratio import depth_from_cross_ratio, spot_centre
 from surgisim.world.lights import LaserPointer, Marker, billboard, cast_lasers, on_fraction
@@ -83,10 +83,6 @@ def check_krupa(where: str, s) -> None:
         for row in rows:
             if not row[index] > 0:
                 raise ScenarioError(f"{where}: {key}: expected rows with {what}, got {list(row)}")
-    offsets = s.instrument.led_offsets_m
-    if not offsets[0] < offsets[1] < offsets[2]:
-        raise ScenarioError(f"{where}: instrument.led_offsets_m: expected increasing distances (tip-most first), "
-                            f"got {list(offsets)}")
     ctl = s.controller
     if ctl.jw_px_per_rad and abs(np.linalg.det(np.reshape(ctl.jw_px_per_rad, (2, 2)))) < 1e-9:
         raise ScenarioError(f"{where}: controller.jw_px_per_rad: expected an invertible 2x2 matrix, "
@@ -138,13 +134,15 @@ class Krupa(Loop):
 
     def __init__(self, scenario, recorder=None):
         super().__init__(scenario, scenario.run.physics_dt_s, recorder, scenario.lights.exposure_s)
-        self.load_holder_world("instrument", "tip", "instrument.urdf")
+        self.load_holder_world("instrument", "tip", "instrument.urdf", camera_on_tool=False)
         sc = scenario
         missing = [name for name in FIBRES + LEDS if name not in self.plant.links]
         if missing:
             raise ScenarioError(f"{sc.source}: instrument.urdf: expected links {', '.join(FIBRES + LEDS)}, "
                                 f"missing {', '.join(missing)}")
         self.wMc = look_at(np.array(sc.camera.eye_m), np.array(sc.camera.target_m))
+        self.wMc_believed = self.wMc @ self.errors.registration      # the camera's pose as registered
+        self.led_offsets_m = self.believed_led_offsets()
         self.lasers = [LaserPointer(self.scene, [0.0, 0.0, 1.0], [0.0, 0.0, 0.0], sc.lights.spot_radius_m)
                        for _ in FIBRES]
         self.leds = [Marker(self.scene, "disc", (sc.lights.led_radius_m,), LED_RGBA) for _ in LEDS]
@@ -157,7 +155,7 @@ class Krupa(Loop):
             ctl.gain, ctl.depth_gain, self.desired_px, ctl.depth_target_m, ctl.identify_rate, ctl.identify_time_s,
             ctl.identify_settle_s, ctl.retrieval_done_px, ctl.retrieval_done_hold_s, ctl.approach_mps,
             ctl.approach_max_m), np.array(ctl.jw_px_per_rad).reshape(2, 2) if ctl.jw_px_per_rad else None)
-        self.controller = KrupaLaw(self.stages, self.plant.holder, self.control_every * self.dt)
+        self.controller = KrupaLaw(self.stages, self.model, self.control_every * self.dt)
         self.blink_period = 2.0 / sc.camera.rate_hz * sc.lights.period_scale
         self.centre: Measurement | None = None
         self.depth: Measurement | None = None
@@ -168,6 +166,18 @@ class Krupa(Loop):
 
     def camera_pose(self) -> np.ndarray:
         return self.wMc
+
+    def believed_led_offsets(self) -> np.ndarray:
+        """The LEDs' distances behind the tip along the shaft (m, tip-most first) that the depth
+        estimator believes: the URDF's (the instrument as built) off by the calibration's errors."""
+        q = self.plant.q
+        tip = self.plant.holder.frame_pose("tip", q)
+        true = np.array([-(np.linalg.inv(tip) @ self.plant.holder.frame_pose(name, q))[2, 3] for name in LEDS])
+        believed = true + self.errors.led_m
+        if not 0 <= believed[0] < believed[1] < believed[2]:
+            raise ScenarioError(f"{self.scenario.source}: calibration.led_error_m: expected LED offsets that stay "
+                                f"increasing (tip-most first), got {np.round(believed, 5).tolist()} m")
+        return believed
 
     # --- the world at an exposure -------------------------------------------------------------
     def _fibre_rays(self, q: np.ndarray | None = None) -> list:
@@ -264,7 +274,7 @@ class Krupa(Loop):
             self.centre = Measurement(t, centre) if centre is not None else None
         else:
             # The markers of this frame with the spot centre of the last laser frame, one frame older.
-            depth = (depth_from_cross_ratio(det.features, self.centre.value, self.scenario.instrument.led_offsets_m)
+            depth = (depth_from_cross_ratio(det.features, self.centre.value, self.led_offsets_m)
                      if det.features is not None and self.centre is not None else None)
             self.depth = Measurement(t, depth) if depth is not None else None
         self.frames.append({"t": t, "group": group, "detection": det, "truth": frame.truth,
@@ -368,5 +378,6 @@ class Krupa(Loop):
 
 
 TASK = Task("krupa", {"instrument": Instrument, "camera": FixedCamera, "phantom": Phantom, "lights": Lights,
-                    "vision": BlinkVision, "controller": KrupaStages, "run": Run, "faults": Faults}, METRICS, Krupa,
+                    "vision": BlinkVision, "controller": KrupaStages, "calibration": Calibration, "run": Run,
+                    "faults": Faults}, METRICS, Krupa,
             "surgisim.viz.krupa:KrupaRecorder", checks=(check_loop, check_fixed_camera, check_krupa))

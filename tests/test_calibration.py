@@ -1,0 +1,61 @@
+"""Calibration beliefs (surgisim/calibration.py): the controllers' models lie apart from the
+truth by the [calibration] table's errors, and each error acts on a law as its model predicts."""
+import numpy as np
+import pytest
+
+from conftest import run_metrics, true_error
+from test_centering import decay_rate, kinematic_sim, true_depth
+
+#: Every error but the focal length's zero.
+ONLY_FOCAL = ("calibration.principal_point_error_px=0", "calibration.registration_error_m=0",
+              "calibration.registration_error_deg=0", "calibration.trocar_error_m=0", "calibration.trocar_error_deg=0")
+
+
+def angle_deg(R: np.ndarray) -> float:
+    return float(np.degrees(np.arccos(np.clip((np.trace(R) - 1.0) / 2.0, -1.0, 1.0))))
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_the_believed_camera_lies_off_the_rendered_one(make_sim, seed):
+    """Centering (eye-in-hand): the camera pose of the controller's holder model (Pinocchio, from
+    the believed trocar frame and hand-eye transform) against PyBullet's rendered camera. The
+    default errors (trocar 2 mm and 0.5 deg, hand-eye 1 mm and 0.5 deg, 12 cm of shaft between
+    them) put it 1-5 mm and up to 1 deg off; with calibration.scale = 0 the two agree."""
+    sim = make_sim("laparoscope_centering", f"run.seed={seed}")
+    E = np.linalg.inv(sim.plant.camera_pose()) @ sim.model.tool_pose(sim.plant.encoders())
+    assert 0.5e-3 < np.linalg.norm(E[:3, 3]) < 5e-3
+    assert 0.01 < angle_deg(E[:3, :3]) <= 1.0 + 1e-9
+    ideal = make_sim("laparoscope_centering", f"run.seed={seed}", "calibration.scale=0")
+    E = np.linalg.inv(ideal.plant.camera_pose()) @ ideal.model.tool_pose(ideal.plant.encoders())
+    assert np.abs(E - np.eye(4)).max() < 1e-9
+
+
+def test_a_focal_belief_scales_the_convergence_rate(make_sim):
+    """Point IBVS with the true depth: J_hat = (1 + e) J for a focal belief fx (1 + e), so the error
+    decays at lambda / (1 + e): 10% over and 10% under give rates in the ratio 1.1 / 0.9 = 1.22."""
+    gain, Z = 2.0, true_depth(make_sim)
+    rates = {}
+    for signs in ("plus", "minus"):
+        sim = kinematic_sim(make_sim, f"controller.gain={gain}", f"controller.depth_m={Z}", "calibration.scale=1", "calibration.focal_error=0.1",
+                            f"calibration.signs='{signs}'", *ONLY_FOCAL)
+        sim.run(3.0)
+        rates[signs] = decay_rate(sim, 1.0, 0.6 * true_error(sim)[0])
+    assert rates["minus"] / rates["plus"] == pytest.approx(1.1 / 0.9, rel=0.05), rates
+
+
+def test_centering_converges_with_large_calibration_errors():
+    """Focal 10% off, the trocar 3 mm off, the depth estimate twice the truth (issue 15's
+    acceptance; seeds 0-4 in ROBUSTNESS.md): still below half a pixel."""
+    m = run_metrics("laparoscope_centering", "calibration.focal_error=0.1", "calibration.trocar_error_m=0.003",
+                    "controller.depth_m=0.1")
+    assert m["final_error_px"] < 0.5, m
+
+
+@pytest.mark.parametrize("signs", ["minus", "plus"])
+def test_the_endoscope_identifies_its_backlash_from_a_believed_one_30_percent_off(signs):
+    """The reversal test (control/endoscope_servo.py) measures the play the calibrated backlash
+    only sizes: belief 0.7x or 1.3x, identified within 5% (measured 0.5-2.6% on seeds 0-4), and
+    the repetitive law converges as with the truth."""
+    m = run_metrics("endoscope_breathing", "calibration.backlash_error=0.3", f"calibration.signs='{signs}'")
+    assert m["backlash_estimate_error"] < 0.05
+    assert m["periods_to_converge"] is not None and m["periods_to_converge"] <= 4 and m["residual_ratio"] <= 0.12
