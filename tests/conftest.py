@@ -46,6 +46,14 @@ def load_error(scenario: str, override: str) -> str:
     return message
 
 
+def rotation_angle(R: np.ndarray) -> np.ndarray:
+    """Rotation angles (rad) of matrices R (..., 3, 3), accurate for small ones (the skew part
+    against the trace: arccos of the trace alone loses ~1e-8 near 0)."""
+    R = np.asarray(R)
+    vee = np.stack([R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0], R[..., 1, 0] - R[..., 0, 1]], axis=-1)
+    return np.arctan2(np.linalg.norm(vee, axis=-1) / 2, (np.trace(R, axis1=-2, axis2=-1) - 1) / 2)
+
+
 def true_error(sim) -> np.ndarray:
     """|true spot pixel - desired| per processed frame (ground truth, for assertions)."""
     return np.linalg.norm(np.array(sim.true_px) - sim.desired_px, axis=1)

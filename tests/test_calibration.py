@@ -3,16 +3,12 @@ truth by the [calibration] table's errors, and each error acts on a law as its m
 import numpy as np
 import pytest
 
-from conftest import run_metrics, true_error
+from conftest import rotation_angle, run_metrics, true_error
 from test_centering import decay_rate, kinematic_sim, true_depth
 
 #: Every error but the focal length's zero.
 ONLY_FOCAL = ("calibration.principal_point_error_px=0", "calibration.registration_error_m=0",
               "calibration.registration_error_deg=0", "calibration.trocar_error_m=0", "calibration.trocar_error_deg=0")
-
-
-def angle_deg(R: np.ndarray) -> float:
-    return float(np.degrees(np.arccos(np.clip((np.trace(R) - 1.0) / 2.0, -1.0, 1.0))))
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
@@ -24,7 +20,7 @@ def test_the_believed_camera_lies_off_the_rendered_one(make_sim, seed):
     sim = make_sim("laparoscope_centering", f"run.seed={seed}")
     E = np.linalg.inv(sim.plant.camera_pose()) @ sim.model.tool_pose(sim.plant.encoders())
     assert 0.5e-3 < np.linalg.norm(E[:3, 3]) < 5e-3
-    assert 0.01 < angle_deg(E[:3, :3]) <= 1.0 + 1e-9
+    assert 0.01 < np.degrees(rotation_angle(E[:3, :3])) <= 1.0 + 1e-9
     ideal = make_sim("laparoscope_centering", f"run.seed={seed}", "calibration.scale=0")
     E = np.linalg.inv(ideal.plant.camera_pose()) @ ideal.model.tool_pose(ideal.plant.encoders())
     assert np.abs(E - np.eye(4)).max() < 1e-9

@@ -2,6 +2,7 @@
 import numpy as np
 import pytest
 
+from conftest import rotation_angle
 from surgisim import ROOT
 from surgisim.kinematics.joints import integrate, saturate
 from surgisim.kinematics.rcm import FulcrumHolder, fulcrum_error
@@ -12,11 +13,6 @@ URDF = ROOT / "robots" / "laparoscope_holder.urdf"
 wMt = homogeneous(rpy_matrix([np.pi, 0.1, 0.2]), [0.01, -0.02, 0.16])
 TROCAR_POSES = [wMt, homogeneous(rpy_matrix(np.radians([180.0, 30.0, 0.0])), [0.0, 0.0, 0.16]),
                 homogeneous(np.array([[0.0, -1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, -1.0]]), [0.0, 0.0, 0.16])]
-
-
-def rotation_angle(R):
-    """Angle of a small rotation, from its skew part (arccos of the trace loses ~1e-8 near 0)."""
-    return np.arcsin(min(1.0, np.linalg.norm([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]]) / 2.0))
 
 
 @pytest.mark.parametrize("trocar", range(len(TROCAR_POSES)))

@@ -12,8 +12,8 @@ import numpy as np
 class BacklashInverse:
     """Motor positions for commanded ones: q + direction * b / 2, per motor."""
 
-    def __init__(self, width: float, tolerance: float, start):
-        self.half, self.tolerance = width / 2.0, tolerance
+    def __init__(self, width, tolerance: float, start):
+        self.width, self.tolerance = np.asarray(width, dtype=float), tolerance   # per motor, or one for all
         self.extreme = np.array(start, dtype=float)
         self.direction = np.zeros_like(self.extreme)
 
@@ -24,4 +24,4 @@ class BacklashInverse:
         falling = q < self.extreme - self.tolerance * (self.direction >= 0)
         self.direction = np.where(rising, 1.0, np.where(falling, -1.0, self.direction))
         self.extreme = np.where(rising | falling, q, self.extreme)   # a new extreme, or a reversal
-        return q + self.direction * self.half
+        return q + self.direction * self.width / 2.0

@@ -142,9 +142,9 @@ class EndoscopeServo:
             return
         self.J_hat = J
         self.backlash_hat = np.array(widths)
-        self.play.width = self.backlash_hat
-        if self.compensation is not None:
-            self.compensation.half = self.backlash_hat / 2.0
+        for operator in (self.play, self.compensation):
+            if operator is not None:
+                operator.width = self.backlash_hat
         self.stage = "servo"
 
     def _fail(self, why: str) -> None:
