@@ -41,7 +41,8 @@ STUDIES = {
     "endoscope": dict(scenario="endoscope_breathing", seeds=range(10),
                       metrics=("residual_ratio", "residual_ratio_whole", "periods_to_converge", "backlash_estimate_error")),
 }
-STUDIES["heart_tracking"] = dict(scenario="heart_tracking", seeds=range(10), metrics=HEART_METRICS)
+STUDIES["heart_tracking"] = dict(scenario="heart_tracking", seeds=range(10),
+                                 metrics=HEART_METRICS + ("loop_delay_s", "loop_lag_s"))
 for name in ("laparoscope_centering", "krupa_retrieval", "uncalibrated_reach", "alignment_task", "berry_navigation"):
     STUDIES[name] = dict(scenario=name, seeds=range(10), metrics=())
 STUDIES["breathing_seeds"] = dict(scenario="breathing_laparoscope", seeds=range(10), metrics=("residual_ratio",))

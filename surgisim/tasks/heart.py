@@ -37,6 +37,7 @@ from surgisim.control.compensation import CompensationParams, Compensator, TipCo
 from surgisim.control.stages import TakeOver
 from surgisim.errors import ScenarioError
 from surgisim.fields import choice, num, vector
+from surgisim.identification.drives import DriveRecord, identify
 from surgisim.prediction import trust
 from surgisim.prediction.harmonic import HarmonicPredictor, OscillatorBank
 from surgisim.prediction.make import make_predictor
@@ -72,6 +73,7 @@ class Tracking:
     start_s: float = num(1.5, lo=0.0)
     harmonics: tuple = vector([3, 6], n=2, lo=1)              # the bank's breathing and heart harmonics
     process_std: tuple = vector([5e-5, 4.5e-4], n=2, lo=0.0)  # their random walks, m/sqrt(s)
+    loop_model: str = choice("identified", "identified", "calibrated")   # the lead's delay and lag: see above
 
 
 def check_heart(where: str, s) -> None:
@@ -87,10 +89,14 @@ def check_heart(where: str, s) -> None:
 METRICS = ("mode", "predictor", "rms_disturbance_mm", "rms_residual_mm", "residual_ratio", "residual_ratio_whole",
            "residual_offset_mm", "prediction_rms_mm", "freq_error_ratio", "time_unlocked_s", "step_residual_ratio",
            "recovery_time_s", "recovery_beats", "spot_to_target_rms_mm", "mark_lost_frames", "settle_s",
-           "final_stage") + tuple(k for k in krupa.METRICS if k != "final_stage")  # then Krupa's, the common ones last
+           "final_stage", "loop_delay_s", "loop_lag_s", "loop_fit_percent") + tuple(k for k in krupa.METRICS if k != "final_stage")  # then Krupa's, the common ones last
 
 SETTLE_BREATHS = 2       # breathing periods after the motion's ramp before the metrics count
 STEP_WINDOW_BEATS = 2
+# The one-beat residual rises and falls with the breathing's phase and from beat to beat: the
+# windows after the step meet phases and beats the pre-step range did not (docs/tasks/heart.md).
+RECOVERY_MARGIN = 1.25
+MIN_DRIVE_FIT = 90.0     # percent: an identified loop model that fits worse is not used
 RATE_BEATS = 2           # the true heart rate for freq_error_ratio: over the last two (nominal) beats
 DRIVEN = [0, 1, 2]       # trocar_pitch, trocar_yaw, insertion (the roll is held)
 
@@ -115,7 +121,9 @@ class HeartTracking(Krupa):
         self.normal: np.ndarray | None = None      # the tissue's normal there, fitted at the take-over
         self.track: list[dict] = []                # per control step while tracking (truth, predictions)
         self.mark_lost_frames = 0                  # laser frames with the spot centre but not the whole mark
-        self.controller = TakeOver(self.controller, self.ready, self._take_over)
+        self.drive_record = DriveRecord(self.controller)   # the stages' commands and encoders
+        self.controller = TakeOver(self.drive_record, self.ready, self._take_over)
+        self.identified = None                           # the loop's DriveModel, identified at the take-over
         self.predictors = self._predictors()       # the compensator's, built here: the filters' import is slow
 
     def _predictors(self) -> list:
@@ -172,9 +180,10 @@ class HeartTracking(Krupa):
         t = self.sample[0]
         x, y = self.features(self.sample)
         sample_s = 2.0 / sc.camera.rate_hz
-        self.lead_s = self.believed_delay_s + self.believed_lag_s
+        delay_s, lag_s = self._loop_model()
+        self.lead_s = delay_s + lag_s
         params = CompensationParams(ctl.mode, tr.gain, self.lead_s, y.copy(), 1.0 / ctl.rate_hz,
-                                    round(self.believed_delay_s * ctl.rate_hz), sample_s, smoothing_s=self.believed_lag_s,
+                                    round(delay_s * ctl.rate_hz), sample_s, smoothing_s=lag_s,
                                     trust_memory_s=trust.memory_s(tr.heart_hz, tr.breathing_hz))
         self.compensator = Compensator(params, -np.eye(3), x, self.predictors)
         self.compensator.measure(t, x, y, (0, 1, 2))
@@ -183,6 +192,15 @@ class HeartTracking(Krupa):
         self.x_ref = x
         self.T_ref = x + y                     # the target as measured at the take-over
         return TipCompensation(self.compensator, self.model, DRIVEN)
+
+    def _loop_model(self) -> tuple[float, float]:
+        """(compute delay, drives' time constant), s, for the lead: identified from the stages'
+        record (self.identified), or the calibration's beliefs (tracking.loop_model, MIN_DRIVE_FIT)."""
+        if self.scenario.tracking.loop_model == "identified":
+            self.identified = identify(self.drive_record.commands, self.drive_record.encoders, self.control_every * self.dt)
+        if self.identified is None or self.identified.fit_percent < MIN_DRIVE_FIT:
+            return self.believed_delay_s, self.believed_lag_s
+        return self.identified.delay_s, self.identified.time_constant_s
 
     def ready(self, t: float) -> bool:
         """The take-over: from tracking.start_s, once positioned, with a sample of the target."""
@@ -229,6 +247,9 @@ class HeartTracking(Krupa):
         if not self.track:
             return out
         out["time_unlocked_s"] = self.compensator.unlocked_s
+        if self.identified is not None:
+            out.update(loop_delay_s=self.identified.delay_s, loop_lag_s=self.identified.time_constant_s,
+                       loop_fit_percent=self.identified.fit_percent)
         t = np.array([r["t"] for r in self.track])
         target = np.array([r["target"] for r in self.track])
         tip = np.array([r["tip"] for r in self.track])
@@ -275,11 +296,12 @@ class HeartTracking(Krupa):
 
             starts, windowed = one_beat(step_t, t[-1] - beat)
             out["step_residual_ratio"] = float(windowed.max() / before)
-            # recovered: back within the range the one-beat RMS had before the step (the beats vary
-            # beat to beat; 1.2x the settled RMS at least), scaled by the rate's change (the same
-            # phase error on a faster motion moves the tip as much more)
+            # recovered: back within RECOVERY_MARGIN of the range the one-beat RMS had before the
+            # step (1.2x the settled RMS at least), scaled by the rate's change (the same phase
+            # error on a faster motion moves the tip as much more)
             _, prior = one_beat(settle, step_t - beat)
-            bound = (max(1.2 * before, prior.max()) if prior.size else 1.2 * before) * (1 + max(motion.rate_step, 0.0))
+            bound = (RECOVERY_MARGIN * (max(1.2 * before, prior.max()) if prior.size else 1.2 * before)
+                     * (1 + max(motion.rate_step, 0.0)))
             above = starts[windowed > bound]
             out["recovery_time_s"] = float(above[-1] + beat - step_t) if len(above) else 0.0
             out["recovery_beats"] = out["recovery_time_s"] * motion.heart_hz * (1 + motion.rate_step)

@@ -1,0 +1,103 @@
+"""The loop's delay and the drives' lag, identified from what the controller itself knows: the
+commands it issued and the encoders it read at each control step (seed 004, "Manipulator
+model": velocity-controlled axes, a first-order lag H(s) = 1 / (1 + tau s), behind the loop's
+compute delay). A real holder's loop latency is measured so; a calibrated value is a belief.
+
+Model per axis, at the control period T (s), from the encoder rate v_k = (q_k - q_{k-1}) / T:
+    v_k = a v_{k-1} + b u_{k-d},   a = exp(-T / tau),
+u the command issued at step k, b / (1 - a) the drive's gain (1 when its encoders read its own
+units). A command issued at step n reaches the drive after the compute delay and first shows in
+the encoders read one period after that: the compute delay is (d - 1) T. The lead a law needs,
+from its command to the joints' response, is the compute delay plus tau.
+Fitted by output error (v_hat simulated from the commands alone, so noise and quantisation in
+the encoders do not bias a as they would in a least-squares ARX fit): for each d in
+1..max_delay + 1 a golden-section search on a, b in closed form for each a; the d with the least
+squared error over the excited axes. Each axis gets its own a; tau is their median. Fit
+percentage on the rates, as system identification reports it (Ljung, "System Identification",
+the NRMSE fit): 100 (1 - |v - v_hat| / |v - mean(v)|).
+"""
+from dataclasses import dataclass
+
+import numpy as np
+
+GOLDEN = (np.sqrt(5.0) - 1.0) / 2.0
+SEARCH_STEPS = 40          # golden-section steps on a in [0, A_MAX]: |bracket| 0.618^40 ~ 4e-9
+A_MAX = 0.999              # tau up to ~1000 control periods
+
+
+@dataclass(frozen=True)
+class DriveModel:
+    """The identified loop: compute delay (s), the drives' time constant (s), the fit (percent,
+    the worst excited axis) and the axes it rests on."""
+
+    delay_s: float
+    time_constant_s: float
+    fit_percent: float
+    axes: tuple
+
+
+class DriveRecord:
+    """A controller (parts.py) that passes another's commands through, recording each with the
+    encoders it was given (a held command, None, as zeros)."""
+
+    def __init__(self, controller):
+        self.controller = controller
+        self.commands: list = []
+        self.encoders: list = []
+
+    def command(self, t: float, measurement, encoders: np.ndarray):
+        u = self.controller.command(t, measurement, encoders)
+        self.encoders.append(np.array(encoders, dtype=float))
+        self.commands.append(np.zeros(len(encoders)) if u is None else np.array(u, dtype=float))
+        return u
+
+
+def _lagged(u: np.ndarray, a: np.ndarray) -> np.ndarray:
+    """s_k = a s_{k-1} + u_k from s = 0, per column (a per column)."""
+    s = np.empty_like(u)
+    acc = np.zeros(u.shape[1])
+    for k, uk in enumerate(u):
+        acc = a * acc + uk
+        s[k] = acc
+    return s
+
+
+def _error(v: np.ndarray, u: np.ndarray, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per axis (column), the squared error of the output-error model with its a and the best b;
+    and v_hat."""
+    s = _lagged(u, a)
+    b = (v * s).sum(axis=0) / np.maximum((s * s).sum(axis=0), 1e-300)
+    v_hat = b * s
+    return ((v - v_hat) ** 2).sum(axis=0), v_hat
+
+
+def _best_a(v: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """Per axis, the a in [0, A_MAX] of least error (golden section, all axes at once)."""
+    lo, hi = np.zeros(v.shape[1]), np.full(v.shape[1], A_MAX)
+    for _ in range(SEARCH_STEPS):
+        x1, x2 = hi - GOLDEN * (hi - lo), lo + GOLDEN * (hi - lo)
+        left = _error(v, u, x1)[0] < _error(v, u, x2)[0]
+        hi, lo = np.where(left, x2, hi), np.where(left, lo, x1)
+    return (lo + hi) / 2
+
+
+def identify(commands, encoders, period_s: float, max_delay: int = 4, min_rate: float = 1e-6) -> DriveModel | None:
+    """The loop's DriveModel from the commands (n, joints) issued at each control step and the
+    encoders (n, joints) read at the same steps; None when no axis was commanded (a command's
+    spread below min_rate, joint units/s)."""
+    u, q = np.asarray(commands, dtype=float), np.asarray(encoders, dtype=float)
+    axes = [j for j in range(u.shape[1]) if np.ptp(u[:, j]) > min_rate]
+    if not axes or len(u) < max_delay + 3:
+        return None
+    v = np.diff(q[:, axes], axis=0) / period_s              # v[k - 1] = v_k, k = 1..n-1
+    best = None
+    for d in range(1, max_delay + 2):
+        u_d = np.vstack([np.zeros((d - 1, len(axes))), u[:len(u) - d, axes]])   # u_{k-d}, k = 1..n-1
+        a = _best_a(v, u_d)
+        errors, v_hat = _error(v, u_d, a)
+        if best is None or errors.sum() < best[0]:
+            best = (float(errors.sum()), d, a, v_hat)
+    _, d, a, v_hat = best
+    fit = 100 * (1 - np.linalg.norm(v - v_hat, axis=0) / np.maximum(np.linalg.norm(v - v.mean(axis=0), axis=0), 1e-300))
+    tau = float(np.median(-period_s / np.log(np.clip(a, 1e-12, A_MAX))))
+    return DriveModel((d - 1) * period_s, tau, float(fit.min()), tuple(axes))

@@ -1,0 +1,58 @@
+"""The loop's delay and the drives' lag identified from the commands and the encoders
+(identification/drives.py): a drive simulated as the plants' (kinematics/joints.py respond, a
+first-order lag behind a compute delay), then identified; the heart task's own identification
+is checked in tests/test_heart.py."""
+import numpy as np
+import pytest
+
+from surgisim.identification.drives import identify
+from surgisim.kinematics.joints import respond
+
+PERIOD = 0.002
+
+
+def drive(commands: np.ndarray, delay: int, tau: float, resolution: float = 0.0) -> np.ndarray:
+    """Encoders read at each control step of drives commanded so (the loop's order: read, command,
+    the command reaches the drive after `delay` periods, the drive advances one period); quantised
+    to `resolution` (0: exact)."""
+    q, qdot, pending = np.zeros(commands.shape[1]), np.zeros(commands.shape[1]), []
+    applied, encoders = np.zeros(commands.shape[1]), []
+    for k, u in enumerate(commands):
+        encoders.append(np.round(q / resolution) * resolution if resolution else q.copy())
+        pending.append((k + delay, u))
+        while pending and pending[0][0] <= k:
+            applied = pending.pop(0)[1]
+        qdot = respond(qdot, applied, PERIOD, tau, np.full(len(q), 50.0))
+        q = q + qdot * PERIOD
+    return np.array(encoders)
+
+
+def steps(n: int, axes: int, seed: int) -> np.ndarray:
+    """Piecewise-constant rates of +-0.05 units/s, 20 periods each (as Krupa's identification moves)."""
+    rng = np.random.default_rng(seed)
+    return np.repeat(rng.choice([-0.05, 0.05], (n // 20, axes)), 20, axis=0)
+
+
+@pytest.mark.parametrize("delay, tau", [(0, 0.004), (1, 0.004), (2, 0.004), (1, 0.0015), (3, 0.02)])
+def test_the_delay_and_the_lag_are_identified(delay, tau):
+    u = steps(600, 3, seed=delay)
+    model = identify(u, drive(u, delay, tau), PERIOD)
+    assert model.delay_s == pytest.approx(delay * PERIOD, abs=1e-12)
+    assert model.time_constant_s == pytest.approx(tau, rel=0.01)
+    assert model.fit_percent > 99 and model.axes == (0, 1, 2)
+
+
+def test_quantised_encoders_leave_the_lag_unbiased():
+    """A 19-bit encoder's 12 microradian step makes the rate noisy (6 mrad/s per count at 500 Hz,
+    against 0.05 rad/s commands): the output-error fit stays within 5% of the lag, and reports the
+    fit it got."""
+    u = steps(750, 2, seed=7)
+    model = identify(u, drive(u, 1, 0.004, resolution=2 * np.pi / 2**19), PERIOD)
+    assert model.delay_s == pytest.approx(PERIOD, abs=1e-12)
+    assert model.time_constant_s == pytest.approx(0.004, rel=0.05)
+    assert 70 < model.fit_percent < 99
+
+
+def test_an_unmoved_loop_gives_no_model():
+    u = np.zeros((300, 4))
+    assert identify(u, drive(u, 1, 0.004), PERIOD) is None
