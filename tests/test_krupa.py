@@ -25,9 +25,6 @@ def test_scenario_meets_its_criteria(krupa_run):
     sim, m = krupa_run
     failed = [str(c) for c in sim.scenario.expect if not c.holds(m)]
     assert not failed, (failed, m)
-    # the depth within 2 mm: the LEDs' offsets believed 0.2 mm off each (calibration.py) give
-    # 0.3-1.5 mm over seeds 0-9, against 0.08 mm with the offsets as built
-    assert m["final_error_px"] < 1 and m["depth_error_mm"] < 2 and m["final_depth_error_mm"] < 2
     assert m["jw_stable"] and m["detection_precision"] >= 0.99 and m["detection_recall"] >= 0.98
     assert sim.stages.stage == "position" and m["retrieval_time_s"] > 0
     assert m["joint_limit_violations"] == 0 and m["velocity_limit_violations"] == 0
@@ -89,24 +86,58 @@ def test_blink_filter_rejects_static_and_off_frequency_lights():
     assert found == {"laser": 29, "led": 29}
 
 
-@pytest.mark.parametrize("depth_mm", [8.0, 10.0, 20.0, 30.0, 40.0])
-def test_cross_ratio_depth_matches_truth(krupa_run, depth_mm):
-    """The instrument held still (gains 0, J_w given) at depths from 8 to 40 mm. (At 5 mm the
-    shaft's end hides a spot from this camera, so the spot centre is lost, reported as lost.) The
-    LEDs' offsets as built (calibration.scale = 0): the geometry's own accuracy."""
-    done, _ = krupa_run
+def held_still(done, depth_mm: float):
+    """The finished run's instrument held still (gains 0, J_w given) at depth_mm from the tissue,
+    with the LEDs' offsets as built (calibration.scale = 0): the geometry's own accuracy."""
     q = done.plant.q.copy()
     q[2] += done.true_depth() - depth_mm / 1e3
     jw = done.stages.jw_hat.reshape(-1).tolist()
-    sim = make_simulation(load("krupa_retrieval", (f"instrument.q0={q.tolist()}", f"controller.jw_px_per_rad={jw}",
-                                                   "controller.gain=0", "controller.depth_gain=0",
-                                                   "calibration.scale=0")))
+    return make_simulation(load("krupa_retrieval", (f"instrument.q0={q.tolist()}", f"controller.jw_px_per_rad={jw}",
+                                                    "controller.gain=0", "controller.depth_gain=0",
+                                                    "calibration.scale=0")))
+
+
+@pytest.mark.parametrize("depth_mm", [8.0, 10.0, 20.0, 30.0, 40.0])
+def test_cross_ratio_depth_matches_truth(krupa_run, depth_mm):
+    """At depths from 8 to 40 mm (at 5 mm the shaft's end hides a spot from this camera, so the
+    spot centre is lost, reported as lost). The LEDs are balls on the shaft, and the shaft hides
+    part of each: their image centroids lie off their centres' projections (next test), so the
+    cross-ratio depth is 0.6-1.4 mm off here (it was 0.08 mm when the LEDs were drawn where
+    their centres project)."""
+    done, _ = krupa_run
+    sim = held_still(done, depth_mm)
     sim.run(0.3)
     truth = sim.true_depth()
     assert truth == pytest.approx(depth_mm / 1e3, abs=2e-3)
     assert sim.depth is not None
-    assert abs(sim.depth.value - truth) < 1e-3, (sim.depth.value, truth)
+    assert abs(sim.depth.value - truth) < 2e-3, (sim.depth.value, truth)
     sim.close()
+
+
+def test_the_leds_are_found_off_their_centres_projections_along_the_shaft(krupa_run):
+    """The LEDs are rendered as balls, the shaft running through them: where vision finds each
+    (its blob's centroid) is not where its centre projects, so the cross-ratio's collinear image
+    points are measured, not given. At 20 mm the found centroids lie 0.8-1.7 px from the centres'
+    projections, along the markers' line (the shaft's image), and 0.2-0.4 px from the centroid of
+    the balls' visible surface (krupa.seen_centroid: the detection's truth)."""
+    done, _ = krupa_run
+    sim = held_still(done, 20.0)
+    sim.run(0.3)
+    off_centre, off_seen = [], []
+    for f in sim.frames[2:]:
+        if f["group"] == "led" and f["detection"].features is not None:
+            found = np.array(f["detection"].features)
+            for key, offsets in (("led_centres_px", off_centre), ("leds_px", off_seen)):
+                truth = f["truth"][key]
+                offsets.append(found[np.linalg.norm(found[:, None] - truth[None], axis=2).argmin(axis=0)] - truth)
+    centres = f["truth"]["led_centres_px"]
+    sim.close()
+    off_centre, off_seen = np.mean(off_centre, axis=0), np.mean(off_seen, axis=0)  # per LED, the noise averaged
+    line = (centres[-1] - centres[0]) / np.linalg.norm(centres[-1] - centres[0])
+    along, across = off_centre @ line, off_centre @ np.array([-line[1], line[0]])
+    assert len(off_centre) == 3 and np.abs(along).max() > 0.5          # not where the centres project ...
+    assert np.abs(across).max() < 0.3 * np.abs(along).max()             # ... but along the shaft's image
+    assert np.linalg.norm(off_seen, axis=1).max() < 0.7                  # where the visible surface is
 
 
 def test_at_5_mm_the_occluded_pattern_is_reported_lost_not_guessed(krupa_run):

@@ -3,8 +3,8 @@ organ, then to a point, by a fixed camera (eye-to-hand; seed 000, visual task sp
 and uncalibrated servoing: "point-to-line", serial composition of linked task primitives).
 
 The instrument rides on a fulcrum holder (the krupa task's), the camera is a laparoscope held
-still. Two painted landmarks lie on the organ and a green marker sits at the tip (drawn as a
-disc facing the camera, clear of the shaft, on the line of sight through the tip). Vision finds
+still. Two painted landmarks lie on the organ and a green marker sits at the tip (a ball about
+the tip, larger than the shaft, which hides part of it). Vision finds
 each by colour (vision/colour.py); a landmark partly hidden by the instrument keeps its last whole
 sighting (the camera and the organ are still). The scenario's [[sequence]] says what to do with them; the
 controller (control/uncalibrated_servo.py) moves trocar_pitch and trocar_yaw, with the marker's
@@ -27,10 +27,10 @@ from surgisim.fields import integer, num, vector
 from surgisim.runner import Loop
 from surgisim.sections import ColourVision, Faults, FixedCamera, Instrument, Phantom, Run, Task
 from surgisim.specification import TaskPrimitive, evaluate
-from surgisim.tasks.krupa import SHAFT_RADIUS, look_at
+from surgisim.tasks.krupa import look_at, seen_centroid
 from surgisim.tasks.uncalibrated import UncalibratedController, check_uncalibrated
 from surgisim.vision.colour import colour_marker, find_marker
-from surgisim.world.lights import Marker, add_patch, billboard
+from surgisim.world.lights import Marker, add_patch
 
 # --- the scenario's tables, cross-key rules and metrics ------------------------------------
 FEATURES = ("marker", "landmark_a", "landmark_b")
@@ -44,7 +44,7 @@ class Marks:
     landmark_a_m: tuple = vector([0.0, 0.01], n=2)
     landmark_b_m: tuple = vector([0.02, -0.01], n=2)
     landmark_radius_m: float = num(0.0015, lo=0.0, lo_open=True)
-    marker_radius_m: float = num(0.0015, lo=0.0, lo_open=True)
+    marker_radius_m: float = num(0.0035, lo=0.0, lo_open=True)   # the coloured ball about the tip
 
 
 @dataclass(frozen=True)
@@ -78,7 +78,7 @@ class Alignment(Loop):
             if placed is None:
                 raise ScenarioError(f"{sc.source}: marks.{name}_m: expected a point above the phantom, got {list(xy)}")
             self.landmarks[name] = placed.wMb[:3, 3]
-        self.marker = Marker(self.scene, "disc", (sc.marks.marker_radius_m,), MARKER_RGBA)
+        self.marker = Marker(self.scene, "ball", (sc.marks.marker_radius_m,), MARKER_RGBA)
         v = sc.vision
         self.detectors = {name: colour_marker(hue, v)
                           for name, hue in (("marker", v.marker_hue), ("landmark_a", v.landmark_a_hue),
@@ -98,10 +98,10 @@ class Alignment(Loop):
 
     def prepare_exposure(self, wMc: np.ndarray) -> dict:
         tip = self.plant.link_pose("tip")
-        wMb = billboard(tip[:3, 3], wMc[:3, 3], tip[:3, 2], SHAFT_RADIUS + self.scenario.marks.marker_radius_m)
-        self.marker.show(wMb, 1.0)
-        points = {"marker": wMb[:3, 3], **self.landmarks}
-        return {"features_px": {name: self.project_truth(wMc, p) for name, p in points.items()}}
+        self.marker.show(tip, 1.0)
+        features = {name: self.project_truth(wMc, p) for name, p in self.landmarks.items()}
+        marker = seen_centroid(self.project_truth, wMc, tip[:3, 3], self.scenario.marks.marker_radius_m, tip)
+        return {"features_px": {"marker": marker, **features}}
 
     def process(self, frame: Frame) -> None:
         hsv = cv2.cvtColor(frame.image, cv2.COLOR_RGB2HSV)

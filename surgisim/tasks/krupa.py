@@ -24,7 +24,8 @@ from surgisim.runner import Loop
 from surgisim.sections import Calibration, Faults, FixedCamera, Instrument, Phantom, Run, Task, Timing
 from surgisim.vision.blink import BlinkDetector, BlinkParams
 from surgisim.vision.cross_ratio import depth_from_cross_ratio, spot_centre
-from surgisim.world.lights import LaserPointer, Marker, billboard, cast_lasers, on_fraction
+from surgisim.world.gl_renderer import HULL_MARGIN
+from surgisim.world.lights import LaserPointer, Marker, cast_lasers, on_fraction
 
 
 # --- the scenario's tables, cross-key rules and metrics ------------------------------------
@@ -43,7 +44,7 @@ class Lights:
     phase_s: float = num(0.0)
     exposure_s: float = num(0.004, lo=0.0, lo_open=True)
     spot_radius_m: float = num(0.001, lo=0.0, lo_open=True)
-    led_radius_m: float = num(0.0013, lo=0.0, lo_open=True)
+    led_radius_m: float = num(0.0035, lo=0.0, lo_open=True)   # each LED, a ball on the shaft's axis
 
 
 @dataclass(frozen=True)
@@ -83,6 +84,9 @@ def check_krupa(where: str, s) -> None:
         for row in rows:
             if not row[index] > 0:
                 raise ScenarioError(f"{where}: {key}: expected rows with {what}, got {list(row)}")
+    if not s.lights.led_radius_m > DRAWN_SHAFT_RADIUS:
+        raise ScenarioError(f"{where}: lights.led_radius_m: expected a ball larger than the shaft it sits on "
+                            f"(> {DRAWN_SHAFT_RADIUS:g} m as drawn), got {s.lights.led_radius_m:g}")
     ctl = s.controller
     if ctl.jw_px_per_rad and abs(np.linalg.det(np.reshape(ctl.jw_px_per_rad, (2, 2)))) < 1e-9:
         raise ScenarioError(f"{where}: controller.jw_px_per_rad: expected an invertible 2x2 matrix, "
@@ -105,6 +109,9 @@ LEDS = [f"led_{i}" for i in range(3)]
 LED_RGBA = (1.0, 1.0, 0.55, 1.0)
 SHAFT_RADIUS = 0.002     # m, as in laser_instrument.urdf
 SHAFT_LENGTH = 0.3      # m
+# The shaft as both renderers draw it (TinyRenderer's hull of the URDF's cylinder, pushed out by
+# Bullet's margin), m: a ball on its axis shows only if it is larger.
+DRAWN_SHAFT_RADIUS = SHAFT_RADIUS + HULL_MARGIN
 MATCH_PX = 2.0            # a reported feature within this of a true one is a true positive
 _FD_STEP = 1e-3           # rad, finite-difference step of the true J_w
 
@@ -117,16 +124,46 @@ def look_at(eye: np.ndarray, target: np.ndarray) -> np.ndarray:
     return homogeneous(np.column_stack([cross3(y, z), y, z]), eye)
 
 
+# Unit vectors spread evenly over the sphere (a Fibonacci lattice of 600): a ball's surface.
+_K = np.arange(600) + 0.5
+_SPHERE = np.column_stack([np.sqrt(1 - (1 - 2 * _K / 600) ** 2) * np.cos(np.pi * (1 + 5**0.5) * _K),
+                           np.sqrt(1 - (1 - 2 * _K / 600) ** 2) * np.sin(np.pi * (1 + 5**0.5) * _K), 1 - 2 * _K / 600])
+
+
+def seen_centroid(project, wMc: np.ndarray, centre: np.ndarray, radius: float, wMtip: np.ndarray) -> np.ndarray:
+    """Where a ball of radius (m) about centre (world) on the instrument's shaft shows in the image
+    of the camera at wMc (px; truth): the centroid of its surface points that face the camera and
+    that the drawn shaft (from the tip wMtip back SHAFT_LENGTH) does not hide, each weighted by
+    the solid angle it shows (cos / distance^2), through project (world points -> px, nan out of
+    view); nan unless it shows wholly in view. Not its centre's projection: the shaft hides part
+    of it."""
+    points = centre + radius * _SPHERE
+    view = wMc[:3, 3] - points
+    distance = np.linalg.norm(view, axis=1)
+    facing = np.sum(_SPHERE * view, axis=1) / distance
+    tip = wMtip[:3, 3]
+    clear = segment_distances(wMc[:3, 3], points, tip, tip - SHAFT_LENGTH * wMtip[:3, 2]) > DRAWN_SHAFT_RADIUS
+    shown = (facing > 0) & clear
+    px = project(wMc, points[shown])
+    if not shown.any() or np.isnan(px).any():
+        return np.full(2, np.nan)
+    weight = facing[shown] / distance[shown] ** 2
+    return weight @ px / weight.sum()
+
+
 def segment_distances(a0: np.ndarray, a1: np.ndarray, b0: np.ndarray, b1: np.ndarray) -> np.ndarray:
-    """Smallest distance (m) between each segment a0-a1[i] (a1: (n, 3)) and the segment b0-b1
-    (sampled at 200 points on a, exact on b)."""
-    d = b1 - b0
-    points = a0 + _SAMPLES[:, None, None] * (a1 - a0)          # (200, n, 3)
-    s = np.clip((points - b0) @ d / (d @ d), 0.0, 1.0)
-    return np.linalg.norm(points - (b0 + s[..., None] * d), axis=-1).min(axis=0)
-
-
-_SAMPLES = np.linspace(0.0, 1.0, 200)
+    """Smallest distance (m) between each segment a0-a1[i] (a1: (n, 3)) and the segment b0-b1,
+    exact (Ericson, "Real-Time Collision Detection", 5.1.9: the closest points of the lines,
+    clamped to the segments)."""
+    u, v, w = a1 - a0, b1 - b0, a0 - b0
+    a, b, c = np.sum(u * u, axis=1), u @ v, v @ v
+    d, e = u @ w, w @ v
+    det = a * c - b * b
+    s = np.where(det > 1e-18 * a * c, np.clip((b * e - c * d) / np.where(det > 0, det, 1.0), 0.0, 1.0), 0.0)
+    t = (b * s + e) / c
+    s = np.where(t < 0, np.clip(-d / a, 0.0, 1.0), np.where(t > 1, np.clip((b - d) / a, 0.0, 1.0), s))
+    t = np.clip(t, 0.0, 1.0)
+    return np.linalg.norm(w + s[:, None] * u - t[:, None] * v, axis=1)
 
 
 class Krupa(Loop):
@@ -145,7 +182,7 @@ class Krupa(Loop):
         self.led_offsets_m = self.believed_led_offsets()
         self.lasers = [LaserPointer(self.scene, [0.0, 0.0, 1.0], [0.0, 0.0, 0.0], sc.lights.spot_radius_m)
                        for _ in FIBRES]
-        self.leds = [Marker(self.scene, "disc", (sc.lights.led_radius_m,), LED_RGBA) for _ in LEDS]
+        self.leds = [Marker(self.scene, "ball", (sc.lights.led_radius_m,), LED_RGBA) for _ in LEDS]
         v = sc.vision
         self.detector = BlinkDetector(BlinkParams(v.diff_threshold, v.min_area_px, v.max_area_px, v.max_elongation,
                                                   v.max_motion_px, v.collinear_tol_px))
@@ -242,19 +279,18 @@ class Krupa(Loop):
         laser_level = lit * on_fraction(t0, t0 + self.exposure_s, cycle, phase, self.exposure_s)
         led_level = lit * on_fraction(t0, t0 + self.exposure_s, cycle, phase + cycle / 2, self.exposure_s)
         spots = self._cast_fibres(laser_level)
-        eye = wMc[:3, 3]
         wMtip = self.plant.link_pose("tip")
-        axis = wMtip[:3, 2]
-        led_points = []
-        for led, name in zip(self.leds, LEDS):
-            wMb = billboard(self.plant.link_pose(name)[:3, 3], eye, axis, SHAFT_RADIUS + self.scenario.lights.led_radius_m)
+        leds = [self.plant.link_pose(name) for name in LEDS]
+        for led, wMb in zip(self.leds, leds):
             led.show(wMb, led_level)
-            led_points.append(wMb[:3, 3])
-        points = spots + led_points + [f.point for f in self.flashers]
+        centres = np.array([M[:3, 3] for M in leds])
+        points = spots + [f.point for f in self.flashers]
         px = self._truth_px(points, wMtip)
+        radius = self.scenario.lights.led_radius_m
         return {"laser_level": laser_level, "led_level": led_level, "spots_px": px[:len(spots)],
-                "leds_px": px[len(spots):len(spots) + len(led_points)], "centre_px": self.true_centre_px(),
-                "depth_m": self.true_depth(wMtip), "flashers_px": px[len(spots) + len(led_points):]}
+                "leds_px": np.array([seen_centroid(self.project_truth, wMc, c, radius, wMtip) for c in centres]),
+                "led_centres_px": self.project_truth(wMc, centres), "centre_px": self.true_centre_px(),
+                "depth_m": self.true_depth(wMtip), "flashers_px": px[len(spots):]}
 
     # --- perception ----------------------------------------------------------------------------
     def process(self, frame: Frame) -> None:

@@ -54,18 +54,6 @@ def clearing_lifts(scene: Scene, poses: list, radii: list) -> list[float]:
             for k, wMs in enumerate(poses)]
 
 
-def billboard(p: np.ndarray, eye: np.ndarray, axis: np.ndarray, clearance: float) -> np.ndarray:
-    """Pose of a disc that shows a glowing ball at p on an instrument's axis to a camera at eye: it
-    faces the camera (z towards it) and is moved along the line of sight until it clears a shaft
-    of radius clearance minus the disc's radius, so it projects where p does."""
-    towards = (eye - p) / norm3(eye - p)
-    sin_view = max(norm3(cross3(towards, axis)), 0.2)
-    centre = p + (clearance / sin_view + 5e-4) * towards
-    x = cross3([0.0, 0.0, 1.0], towards)
-    x = x / norm3(x) if norm3(x) > 1e-9 else np.array([1.0, 0.0, 0.0])
-    return frame(x, cross3(towards, x), towards, centre)
-
-
 class Marker:
     """A visual-only light whose brightness is set per exposure (0: off, hidden).
 

@@ -113,13 +113,23 @@ class Scene:
         return body
 
     def add_marker(self, shape: str, size: tuple, rgba: tuple) -> int:
-        """A visual-only body (no collision: ray casts pass through it). shape: 'disc' or 'box'.
+        """A visual-only body (no collision: ray casts pass through it). shape: 'disc', 'ball' or
+        'box'.
 
         disc: size = (radius,), a flat 48-gon in the body's xy plane, seen from +z only (the
-        renderer culls back faces); box: size = (length, width,
-        thickness), metres. (PyBullet's own cylinder renders about 0.3 mm off its pose.)
+        renderer culls back faces); ball: size = (radius,), a sphere about the body's origin (24
+        meridians, 12 parallels, normals radial); box: size = (length, width, thickness), metres.
+        (PyBullet's own cylinder renders about 0.3 mm off its pose, its sphere as a 42-point hull.)
         """
         c = self.client
+        if shape == "ball":
+            lat = np.linspace(0.0, np.pi, 13)[:, None]
+            lon = np.linspace(0.0, 2 * np.pi, 24, endpoint=False)[None, :]
+            radial = np.stack([np.sin(lat) * np.cos(lon), np.sin(lat) * np.sin(lon), np.cos(lat) + 0 * lon], -1).reshape(-1, 3)
+            at = np.arange(13 * 24).reshape(13, 24)   # vertex of (parallel from the +z pole, meridian)
+            a, b, c_, d = at[:-1], at[1:], np.roll(at[1:], -1, axis=1), np.roll(at[:-1], -1, axis=1)
+            indices = np.stack([a, b, c_, a, c_, d], -1).reshape(-1)
+            return self.add_mesh(size[0] * radial, indices, radial, rgba, [0, 0, -10])
         if shape == "disc":
             a = np.linspace(0.0, 2 * np.pi, 48, endpoint=False)
             rim = np.column_stack([size[0] * np.cos(a), size[0] * np.sin(a), np.zeros_like(a)])
