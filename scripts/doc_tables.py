@@ -324,6 +324,7 @@ MEANINGS = {
         "backlash_rad": ("motor rad", "the true deadband width"),
         "dead_zone_rad": ("motor rad", "the true dead zone"),
         "compliance": ("", "cable compliance"),
+        "initial_play": ("", "where each cable starts in its play: drawn uniformly per seed, or centred (the controller believes it centred)"),
     },
     "PatchVision": {
         "template_px": ("px", "the template's side"),

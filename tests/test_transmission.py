@@ -118,3 +118,15 @@ def test_parameters_are_validated():
         CableTransmission(cable_radius=0.0)
     with pytest.raises(ValueError):
         CableTransmission(backlash=-0.01)
+
+
+@pytest.mark.parametrize("play, moves", [(0.25, False), (-0.25, True)])
+def test_where_the_play_starts_sets_how_far_the_first_move_is_swallowed(play, moves):
+    """The cable resting a quarter of the play ahead of the motor: a first move of 0.7 b is all
+    taken up (the output waits until the motor is b / 2 past it, 0.75 b); a quarter behind, the
+    cable is caught after 0.25 b and the section bends."""
+    params = CableTransmission(backlash=0.04)
+    drive = CableDrive(params, motors=(0.0, 0.0), play=(play * 0.04, 0.0))
+    rest = drive((0.0, 0.0))
+    bent = drive((0.7 * 0.04, 0.0))
+    assert (abs(bent[0] - rest[0]) > 1e-4) == moves and bent[1] == pytest.approx(rest[1])

@@ -114,11 +114,12 @@ class Backlash:
 
 class CableDrive:
     """Motor positions -> the endoscope's true bending, through backlash, dead zone, cables and
-    compliance. The backlash starts centred on the initial motor positions."""
+    compliance. The backlash's output starts at the initial motor positions plus play (rad, each
+    within +-backlash / 2; 0: centred)."""
 
-    def __init__(self, params: CableTransmission, motors=(0.0, 0.0)):
+    def __init__(self, params: CableTransmission, motors=(0.0, 0.0), play=(0.0, 0.0)):
         self.params = params
-        self.backlash = Backlash(params.backlash, motors)
+        self.backlash = Backlash(params.backlash, np.asarray(motors, dtype=float) + play)
 
     def __call__(self, motors) -> np.ndarray:
         """Advance to motor positions (q_1, q_2) (rad); returns (bend_x, bend_y) (rad)."""

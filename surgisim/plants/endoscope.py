@@ -32,7 +32,10 @@ def transmission(section) -> CableTransmission:
 
 
 class CableEndoscope:
-    def __init__(self, scene, source: str, endoscope, cables):
+    """seed: where in the play each cable starts, with cables.initial_play "drawn" (its own random
+    stream of the seed)."""
+
+    def __init__(self, scene, source: str, endoscope, cables, seed: int = 0):
         self.scene = scene
         self.config = endoscope
         self.wMb = homogeneous(rpy_matrix(np.radians(endoscope.base_rpy_deg)), endoscope.base_xyz)
@@ -48,7 +51,9 @@ class CableEndoscope:
                                     f"{lo:.4g} .. {hi:.4g}, got {getattr(endoscope, key):g}")
         self.params = transmission(cables)
         self.motors = np.array(endoscope.motors0_rad)
-        self.drive = CableDrive(self.params, self.motors)
+        play = (np.random.default_rng([seed, 0x91A7]).uniform(-0.5, 0.5, 2) * self.params.backlash
+                if cables.initial_play == "drawn" else np.zeros(2))
+        self.drive = CableDrive(self.params, self.motors, play)
         self.joint_limit_violations = 0      # physics steps (see the module docstring)
         self.command(self.motors)
 

@@ -63,13 +63,17 @@ class FlexibleScope:
 @dataclass(frozen=True)
 class CableSection:
     """The cable transmission's truth (kinematics/transmission.py CableTransmission): cable and
-    pulley radii (m, m/rad), backlash and dead zone (motor rad), compliance (dimensionless)."""
+    pulley radii (m, m/rad), backlash and dead zone (motor rad), compliance (dimensionless); where
+    in its play each cable starts: "drawn" uniformly over the play per run.seed (no one knows
+    where a transmission rests), or "centred" on the initial motors. The controller believes it
+    centred either way."""
 
     cable_radius_m: float = num(0.0035, lo=0.0, lo_open=True)
     pulley_radius_m: float = num(0.006, lo=0.0, lo_open=True)
     backlash_rad: float = num(0.05, lo=0.0)
     dead_zone_rad: float = num(0.0, lo=0.0)
     compliance: float = num(0.0, lo=0.0)
+    initial_play: str = choice("drawn", "drawn", "centred")
 
 
 @dataclass(frozen=True)
@@ -172,7 +176,7 @@ class Endoscope(Loop):
         sc = self.scenario = scenario
         super().__init__(sc, sc.run.physics_dt_s, recorder)
         self.load_phantom()
-        self.plant = CableEndoscope(self.scene, sc.source, sc.endoscope, sc.transmission)
+        self.plant = CableEndoscope(self.scene, sc.source, sc.endoscope, sc.transmission, sc.run.seed)
 
         c, ctl, v = sc.camera, sc.controller, sc.vision
         self.patch = PatchParams(v.template_px, v.search_px, v.min_score)
