@@ -120,6 +120,7 @@ MEANINGS = {
         "lag_error": ("", "relative error of the believed drives' time constant, its sign drawn"),
         "led_error_m": ("m", "error of each LED's believed place along the shaft, each sign drawn"),
         "backlash_error": ("", "relative error of the believed backlash, its sign drawn"),
+        "tool_length_error_m": ("m", "the instrument's tip along its shaft, as believed (the tasks with a fixed camera; a camera on the holder has it in its registration)"),
     },
     "Timing": {
         "rate_hz": ("Hz", "control rate"),

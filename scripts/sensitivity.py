@@ -4,7 +4,7 @@ a time (the others zero), over seeds (issue 15, item 5; docs/sensitivity/).
   python scripts/sensitivity.py [SCENARIO ...] [--seeds A:B] [--workers N]
 
 For each scenario and each error its controller believes ([calibration], docs/calibration.md)
-a sweep of that key over SCALES times its default, the other errors set to 0, into
+a sweep of that key over SCALES times its default (SCALES_OF for some), the other errors set to 0, into
 robustness/sensitivity/SCENARIO/KEY/, and one run per seed with every error 0 (the size 0 of
 every key), into robustness/sensitivity/SCENARIO/exact/ (all resumed where they stopped); then a plot of the metric
 against each error's size (every seed a dot, the median a line, the [expect] threshold dashed)
@@ -31,6 +31,7 @@ ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "robustness" / "sensitivity"
 DOCS = ROOT / "docs" / "sensitivity"
 SCALES = (0, 1, 2, 4)                   # times the key's default; 0: exact (one sweep for all keys), 1: the default
+SCALES_OF = {"endoscope_breathing": (0, 1, 2, 4, 8)}   # where 4x does not reach the law's limit
 DEFAULTS = {f.name: f.default for f in dataclasses.fields(Calibration) if f.name not in ("scale", "signs")}  # the errors' sizes
 HOLDER = ("registration_error_m", "registration_error_deg", "trocar_error_m", "trocar_error_deg")
 #: scenario: (headline metric, the errors its controller uses, seeds)
@@ -41,14 +42,15 @@ STUDIES = {
                                                  "delay_error_periods", "lag_error"), range(3)),
     "berry_navigation": ("centre_error_max_px", ("focal_error", "principal_point_error_px"), range(5)),
     "endoscope_breathing": ("residual_ratio", ("backlash_error",), range(5)),
-    "krupa_retrieval": ("depth_error_mm", ("led_error_m", "trocar_error_m", "trocar_error_deg"), range(3)),
+    "krupa_retrieval": ("depth_error_mm", ("led_error_m", "trocar_error_m", "trocar_error_deg", "tool_length_error_m"),
+                        range(3)),
     "heart_tracking": ("residual_ratio_whole", ("registration_error_m", "registration_error_deg", "focal_error",
                                                 "trocar_error_m", "delay_error_periods"), range(2)),
 }
 
 
-def sizes(key: str) -> list[float]:
-    return [s * DEFAULTS[key] for s in SCALES]
+def sizes(scenario: str, key: str) -> list[float]:
+    return [s * DEFAULTS[key] for s in SCALES_OF.get(scenario, SCALES)]
 
 
 def sweep(scenario: str, metric: str, grid: dict, others: tuple, seeds, folder: Path, workers: int) -> tuple:
@@ -64,7 +66,7 @@ def run_study(scenario: str, metric: str, keys: tuple, seeds, workers: int) -> d
     out = {}
     for key in keys:
         others = tuple(f"calibration.{k}=0" for k in DEFAULTS if k != key)
-        swept, rows = sweep(scenario, metric, {f"calibration.{key}": sizes(key)[1:]}, others, seeds,
+        swept, rows = sweep(scenario, metric, {f"calibration.{key}": sizes(scenario, key)[1:]}, others, seeds,
                             OUT / scenario / key, workers)
         out[key] = swept, [r | {f"calibration.{key}": "0"} for r in exact] + rows
     return out
@@ -85,7 +87,7 @@ def plot(scenario: str, metric: str, results: dict, path: Path) -> None:
     fig = Figure(figsize=(max(3.0 * min(len(results), 4), 5.0), 2.6 * ((len(results) + 3) // 4) + 0.4))
     axes = fig.subplots((len(results) + 3) // 4, min(len(results), 4), squeeze=False).ravel()
     for ax, (key, (swept, rows)) in zip(axes, results.items()):
-        xs = sizes(key)
+        xs = sizes(scenario, key)
         per_size = [numbers(at_size(rows, key, x), metric) for x in xs]
         for x, values in zip(xs, per_size):
             ax.plot(np.full(values.size, x), values, "o", color="tab:blue", alpha=0.5, markersize=4)
@@ -106,16 +108,17 @@ def plot(scenario: str, metric: str, results: dict, path: Path) -> None:
     fig.savefig(path, dpi=90)
 
 
-def table(metric: str, results: dict) -> str:
-    lines = [f"| error | {' | '.join(f'x{s}' for s in SCALES)} |", "|---|" + "---|" * len(SCALES)]
+def table(scenario: str, metric: str, results: dict) -> str:
+    scales = SCALES_OF.get(scenario, SCALES)
+    lines = [f"| error | {' | '.join(f'x{s}' for s in scales)} |", "|---|" + "---|" * len(scales)]
     for key, (swept, rows) in results.items():
         cells = []
-        for x in sizes(key):
+        for x in sizes(scenario, key):
             these = at_size(rows, key, x)
             values = numbers(these, metric)
             passed = sum(r["status"] == "passed" for r in these)
             cells.append(f"{np.median(values):.4g} ({passed}/{len(these)})" if values.size else "-")
-        lines.append(f"| `{key}` ({', '.join(f'{x:g}' for x in sizes(key))}) | {' | '.join(cells)} |")
+        lines.append(f"| `{key}` ({', '.join(f'{x:g}' for x in sizes(scenario, key))}) | {' | '.join(cells)} |")
     return "\n".join(lines) + "\n\n"
 
 
@@ -145,7 +148,7 @@ def main(argv=None) -> int:
         measured = (f"<!-- robustness: sensitivity -->\n`{command}` on {datetime.date.today().isoformat()}, "
                     f"{machine()}, code {commit()}: {runs} runs. Each cell: the median of `{metric}` over the "
                     f"seeds with that error alone at that size (x its default; the sizes in the first column), "
-                    f"and the runs whose [expect] held.\n\n{table(metric, results)}<!-- end sensitivity -->")
+                    f"and the runs whose [expect] held.\n\n{table(scenario, metric, results)}<!-- end sensitivity -->")
         page.write_text(replace_block(text, "sensitivity", measured))
         print(f"wrote {page} and {DOCS / (scenario + '.png')}", file=sys.stderr)
     return 0

@@ -15,7 +15,9 @@ A rigid error E (4x4) acts on the right of the true pose: believed M = M_true E,
 in the frame M names (m), its rotation about an axis of that frame. The registration error is the
 camera's pose relative to the robot: the hand-eye transform of a camera on the holder (tool frame
 to camera), or a fixed camera's pose in the robot's (world) frame. The trocar error is the
-holder's base: the trocar frame the Pinocchio model is placed by (wMt).
+holder's base: the trocar frame the Pinocchio model is placed by (wMt). The tool length error is
+the instrument's: its tool frame (the tip) as believed lies that far along the true one's z (the
+shaft); a camera on the holder has it in its registration.
 """
 from dataclasses import dataclass, field, replace
 
@@ -40,6 +42,7 @@ class Errors:
     lag: float = 0.0                                         # believed time constant = true (1 + lag)
     led_m: np.ndarray = field(default_factory=lambda: np.zeros(3))          # believed LED offsets = true + this
     backlash: float = 0.0                                    # believed backlash = true (1 + backlash)
+    tool_length_m: float = 0.0                               # the believed tool frame this far along the true one's z
 
 
 def draw(table, seed: int) -> Errors:
@@ -69,7 +72,8 @@ def draw(table, seed: int) -> Errors:
                   delay_periods=int(round(s * table.delay_error_periods)) * int(sign()),
                   lag=s * table.lag_error * sign(),
                   led_m=s * table.led_error_m * np.array([sign() for _ in range(3)]),
-                  backlash=s * table.backlash_error * sign())
+                  backlash=s * table.backlash_error * sign(),
+                  tool_length_m=s * table.tool_length_error_m * sign())
 
 
 def intrinsics(true: Intrinsics, e: Errors) -> Intrinsics:

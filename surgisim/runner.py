@@ -258,14 +258,15 @@ class Loop:
         """The phantom, its distractors and the fulcrum holder of the table `key` as the plant
         (plants/fulcrum.py), and self.model, the holder's kinematics as the controllers believe
         them: placed by the believed trocar frame, with the believed hand-eye transform when the
-        camera rides on the tool, and self.believed_lag_s, the drives' time constant as
-        identified (calibration.py)."""
+        camera rides on the tool, the believed tool length when it does not; and
+        self.believed_lag_s, the drives' time constant as identified (calibration.py)."""
         self.load_phantom()
         self.add_distractors()
         cfg = getattr(self.scenario, key)
         self.plant = FulcrumPlant(self.scene, self.scenario.source, cfg, key, tool_frame, frame_key)
+        tool_length = homogeneous(np.eye(3), [0.0, 0.0, self.errors.tool_length_m])
         self.model = FulcrumHolder(resolve(cfg.urdf), tool_frame, self.plant.wMt @ self.errors.trocar,
-                                   self.errors.registration if camera_on_tool else None)
+                                   self.errors.registration if camera_on_tool else tool_length)
         self.believed_lag_s = calibration.relative(cfg.time_constant_s, self.errors.lag)   # the drives' time constant
 
     def add_distractors(self) -> None:

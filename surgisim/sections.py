@@ -136,6 +136,7 @@ class Calibration:
     lag_error: float = num(0.1, lo=0.0, hi=0.9)           # relative, the drives' time constant
     led_error_m: float = num(0.0002, lo=0.0)              # each LED's place along the shaft
     backlash_error: float = num(0.1, lo=0.0, hi=0.9)      # relative, the transmission's backlash
+    tool_length_error_m: float = num(0.0005, lo=0.0)      # the instrument's tip along its shaft (a fixed camera's tasks)
 
 
 @dataclass(frozen=True)
