@@ -32,6 +32,7 @@ MEANINGS = {
         "time_constant_s": ("s", "the drives' first-order velocity lag (0: ideal)"),
         "accel_limit": ("rad/s², m/s²", "per joint ([]: unlimited)"),
         "velocity_limit": ("rad/s, m/s", "per joint ([]: the URDF's)"),
+        "encoder_resolution": ("rad, m", "per joint: the encoders read the joints rounded to it (0: exact); a 19-bit encoder per rotation, 1 um on the insertion"),
     },
     "Robot": {"camera_frame": ("", "the URDF link the camera rides on: `camera_0deg` or `camera_30deg`")},
     "Camera": {

@@ -3,6 +3,7 @@ task module registers (surgisim/tasks/). A task's own tables live in its module.
 
 Units are in the key names where they are not SI: *_deg degrees, *_px pixels, *_hz hertz.
 """
+import math
 from dataclasses import dataclass
 
 from surgisim.fields import choice, image, integer, names, num, path, rows, vector
@@ -10,7 +11,8 @@ from surgisim.fields import choice, image, integer, names, num, path, rows, vect
 
 @dataclass(frozen=True)
 class Holder:
-    """A fulcrum holder: its URDF, the trocar's pose in the world, the start joints."""
+    """A fulcrum holder: its URDF, the trocar's pose in the world, the start joints, its drives
+    and encoders."""
 
     urdf: str = path("robots/laparoscope_holder.urdf")
     trocar_xyz: tuple = vector([0.0, 0.0, 0.16], n=3)
@@ -19,6 +21,9 @@ class Holder:
     time_constant_s: float = num(0.0, lo=0.0)      # the drives' velocity response (0: ideal)
     accel_limit: tuple = vector([], n=4, lo=0.0)   # per joint, rad/s^2 or m/s^2; empty: unlimited
     velocity_limit: tuple = vector([], n=4, lo=1e-9)  # per joint, rad/s or m/s; empty: the URDF's
+    # per joint, rad or m: the encoders read the joints rounded to this (0: exact); by default a
+    # 19-bit absolute encoder on each rotation, 1 um on the insertion
+    encoder_resolution: tuple = vector([2 * math.pi / 2**19, 2 * math.pi / 2**19, 1e-6, 2 * math.pi / 2**19], n=4, lo=0.0)
 
 
 @dataclass(frozen=True)

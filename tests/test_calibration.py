@@ -18,11 +18,11 @@ def test_the_believed_camera_lies_off_the_rendered_one(make_sim, seed):
     default errors (trocar 2 mm and 0.5 deg, hand-eye 1 mm and 0.5 deg, 12 cm of shaft between
     them) put it 1-5 mm and up to 1 deg off; with calibration.scale = 0 the two agree."""
     sim = make_sim("laparoscope_centering", f"run.seed={seed}")
-    E = np.linalg.inv(sim.plant.camera_pose()) @ sim.model.tool_pose(sim.plant.encoders())
+    E = np.linalg.inv(sim.plant.camera_pose()) @ sim.model.tool_pose(sim.plant.q)
     assert 0.5e-3 < np.linalg.norm(E[:3, 3]) < 5e-3
     assert 0.01 < np.degrees(rotation_angle(E[:3, :3])) <= 1.0 + 1e-9
     ideal = make_sim("laparoscope_centering", f"run.seed={seed}", "calibration.scale=0")
-    E = np.linalg.inv(ideal.plant.camera_pose()) @ ideal.model.tool_pose(ideal.plant.encoders())
+    E = np.linalg.inv(ideal.plant.camera_pose()) @ ideal.model.tool_pose(ideal.plant.q)
     assert np.abs(E - np.eye(4)).max() < 1e-9
 
 

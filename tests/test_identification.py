@@ -44,13 +44,22 @@ def test_the_delay_and_the_lag_are_identified(delay, tau):
 
 def test_quantised_encoders_leave_the_lag_unbiased():
     """A 19-bit encoder's 12 microradian step makes the rate noisy (6 mrad/s per count at 500 Hz,
-    against 0.05 rad/s commands): the output-error fit stays within 5% of the lag, and reports the
-    fit it got."""
+    against 0.05 rad/s commands): the output-error fit stays within 5% of the lag, and the fit on
+    the positions still reads the model as right."""
     u = steps(750, 2, seed=7)
     model = identify(u, drive(u, 1, 0.004, resolution=2 * np.pi / 2**19), PERIOD)
     assert model.delay_s == pytest.approx(PERIOD, abs=1e-12)
     assert model.time_constant_s == pytest.approx(0.004, rel=0.05)
-    assert 70 < model.fit_percent < 99
+    assert model.fit_percent > 99
+
+
+def test_a_loop_the_model_cannot_hold_reads_as_a_poor_fit():
+    """A compute delay of 8 periods, beyond the model's max_delay of 4: the fit says so (78% here,
+    where the heart task trusts 90% and more), and the lag absorbs what it can."""
+    u = steps(750, 2, seed=7)
+    model = identify(u, drive(u, 8, 0.004), PERIOD)
+    assert model.fit_percent < 90
+    assert model.time_constant_s > 2 * 0.004
 
 
 def test_an_unmoved_loop_gives_no_model():

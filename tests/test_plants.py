@@ -91,7 +91,8 @@ def test_holder_stays_within_its_limits_and_holds_as_its_drives(plants, start, s
         plant.command(u)
         for _ in range(steps):
             plant.advance(DT)
-            q_next = plant.encoders()
+            q_next = plant.q.copy()                 # the joints (truth); the encoders read them to a count
+            assert np.all(np.abs(plant.encoders() - q_next) <= plant.encoder_resolution / 2 * (1 + 1e-9) + 1e-15)
             assert np.all(np.isfinite(q_next))
             assert np.all(lower <= q_next) and np.all(q_next <= upper), q_next
             new_rate = (q_next - q) / DT            # how fast each joint actually moved over the step
@@ -225,7 +226,7 @@ def test_the_loop_keeps_non_finite_commands_from_the_holder(make_sim):
             return np.array([np.nan, 0.0, np.inf, 0.0])
 
     sim = make_sim("laparoscope_centering")
-    sim.controller, q0 = Broken(), sim.plant.encoders()
+    sim.controller, q0 = Broken(), sim.plant.q.copy()
     metrics = sim.run(0.2)                     # 10 control steps at 50 Hz
     assert metrics["rejected_commands"] == 10
     np.testing.assert_array_equal(sim.plant.q, q0)

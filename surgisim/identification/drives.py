@@ -12,9 +12,11 @@ from its command to the joints' response, is the compute delay plus tau.
 Fitted by output error (v_hat simulated from the commands alone, so noise and quantisation in
 the encoders do not bias a as they would in a least-squares ARX fit): for each d in
 1..max_delay + 1 a golden-section search on a, b in closed form for each a; the d with the least
-squared error over the excited axes. Each axis gets its own a; tau is their median. Fit
-percentage on the rates, as system identification reports it (Ljung, "System Identification",
-the NRMSE fit): 100 (1 - |v - v_hat| / |v - mean(v)|).
+squared error over the excited axes. Each axis gets its own a; tau is their median. The fit
+percentage is on the encoders' positions, the model's output simulated from the commands alone
+(q_hat_k = q_0 + T sum v_hat), as system identification reports it (Ljung, "System
+Identification", the NRMSE fit): 100 (1 - |q - q_hat| / |q - mean(q)|); on the rates, the
+encoders' counts would read as misfit (a 19-bit encoder at 500 Hz: 88% for an exact model).
 """
 from dataclasses import dataclass
 
@@ -28,7 +30,7 @@ A_MAX = 0.999              # tau up to ~1000 control periods
 @dataclass(frozen=True)
 class DriveModel:
     """The identified loop: compute delay (s), the drives' time constant (s), the fit (percent,
-    the worst excited axis) and the axes it rests on."""
+    on the encoders' positions, the worst excited axis) and the axes it rests on."""
 
     delay_s: float
     time_constant_s: float
@@ -81,12 +83,12 @@ def _best_a(v: np.ndarray, u: np.ndarray) -> np.ndarray:
     return (lo + hi) / 2
 
 
-def identify(commands, encoders, period_s: float, max_delay: int = 4, min_rate: float = 1e-6) -> DriveModel | None:
+def identify(commands, encoders, period_s: float, max_delay: int = 4, min_rate=1e-6) -> DriveModel | None:
     """The loop's DriveModel from the commands (n, joints) issued at each control step and the
-    encoders (n, joints) read at the same steps; None when no axis was commanded (a command's
-    spread below min_rate, joint units/s)."""
+    encoders (n, joints) read at the same steps, on the axes whose commands spread over more than
+    min_rate (joint units/s; one number or one per joint); None when no axis was so commanded."""
     u, q = np.asarray(commands, dtype=float), np.asarray(encoders, dtype=float)
-    axes = [j for j in range(u.shape[1]) if np.ptp(u[:, j]) > min_rate]
+    axes = [j for j in range(u.shape[1]) if np.ptp(u[:, j]) > np.broadcast_to(min_rate, u.shape[1])[j]]
     if not axes or len(u) < max_delay + 3:
         return None
     v = np.diff(q[:, axes], axis=0) / period_s              # v[k - 1] = v_k, k = 1..n-1
@@ -98,6 +100,9 @@ def identify(commands, encoders, period_s: float, max_delay: int = 4, min_rate: 
         if best is None or errors.sum() < best[0]:
             best = (float(errors.sum()), d, a, v_hat)
     _, d, a, v_hat = best
-    fit = 100 * (1 - np.linalg.norm(v - v_hat, axis=0) / np.maximum(np.linalg.norm(v - v.mean(axis=0), axis=0), 1e-300))
+    q_axes = q[:, axes]
+    q_hat = q_axes[0] + period_s * np.vstack([np.zeros(len(axes)), np.cumsum(v_hat, axis=0)])
+    spread = np.linalg.norm(q_axes - q_axes.mean(axis=0), axis=0)
+    fit = 100 * (1 - np.linalg.norm(q_axes - q_hat, axis=0) / np.maximum(spread, 1e-300))
     tau = float(np.median(-period_s / np.log(np.clip(a, 1e-12, A_MAX))))
     return DriveModel((d - 1) * period_s, tau, float(fit.min()), tuple(axes))

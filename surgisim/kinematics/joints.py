@@ -45,3 +45,9 @@ def respond(qdot: np.ndarray, qdot_cmd: np.ndarray, dt: float, time_constant: fl
     limits give the command itself (an ideal drive)."""
     target = qdot_cmd if time_constant <= 0 else qdot + (qdot_cmd - qdot) * -np.expm1(-dt / time_constant)
     return qdot + np.clip(target - qdot, -accel_limit * dt, accel_limit * dt)
+
+
+def quantised(q: np.ndarray, resolution: np.ndarray) -> np.ndarray:
+    """Joint positions as encoders of this resolution (per joint, rad or m; 0: exact) read them:
+    rounded to the nearest count."""
+    return np.where(resolution > 0, np.round(q / np.where(resolution > 0, resolution, 1.0)) * resolution, q)

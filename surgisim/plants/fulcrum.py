@@ -15,7 +15,7 @@ once, however many joints broke it.
 import numpy as np
 
 from surgisim.fields import resolve
-from surgisim.kinematics.joints import beyond_position, beyond_rate, integrate, respond, saturate
+from surgisim.kinematics.joints import beyond_position, beyond_rate, integrate, quantised, respond, saturate
 from surgisim.kinematics.rcm import SHAFT_LINK, FulcrumHolder, fulcrum_error
 from surgisim.linalg import homogeneous, rpy_matrix
 from surgisim.errors import ScenarioError, loading
@@ -40,6 +40,7 @@ class FulcrumPlant:
         self.tool_frame = tool_frame
         self.shaft_link = self.links[SHAFT_LINK]
         self.time_constant = cfg.time_constant_s
+        self.encoder_resolution = np.array(cfg.encoder_resolution)
         self.accel_limit = np.array(cfg.accel_limit) if cfg.accel_limit else np.full(4, np.inf)
         self.velocity_limit = np.array(cfg.velocity_limit) if cfg.velocity_limit else self.holder.velocity_limit
         q0 = np.array(cfg.q0)
@@ -57,7 +58,8 @@ class FulcrumPlant:
         self.velocity_limit_violations = 0
 
     def encoders(self) -> np.ndarray:
-        return self.q.copy()
+        """The joints as the encoders read them: rounded to their resolution."""
+        return quantised(self.q, self.encoder_resolution)
 
     def camera_pose(self) -> np.ndarray:
         """The tool frame's pose as PyBullet has it (the camera, eye-in-hand)."""

@@ -197,7 +197,10 @@ class HeartTracking(Krupa):
         """(compute delay, drives' time constant), s, for the lead: identified from the stages'
         record (self.identified), or the calibration's beliefs (tracking.loop_model, MIN_DRIVE_FIT)."""
         if self.scenario.tracking.loop_model == "identified":
-            self.identified = identify(self.drive_record.commands, self.drive_record.encoders, self.control_every * self.dt)
+            period = self.control_every * self.dt
+            # an axis is identified where its commands moved it a count per period at least
+            self.identified = identify(self.drive_record.commands, self.drive_record.encoders, period,
+                                       min_rate=np.array(self.scenario.instrument.encoder_resolution) / period)
         if self.identified is None or self.identified.fit_percent < MIN_DRIVE_FIT:
             return self.believed_delay_s, self.believed_lag_s
         return self.identified.delay_s, self.identified.time_constant_s
