@@ -15,8 +15,8 @@ the encoders do not bias a as they would in a least-squares ARX fit): for each d
 squared error over the excited axes. Each axis gets its own a; tau is their median. The fit
 percentage is on the encoders' positions, the model's output simulated from the commands alone
 (q_hat_k = q_0 + T sum v_hat), as system identification reports it (Ljung, "System
-Identification", the NRMSE fit): 100 (1 - |q - q_hat| / |q - mean(q)|); on the rates, the
-encoders' counts would read as misfit (a 19-bit encoder at 500 Hz: 88% for an exact model).
+Identification", the NRMSE fit): 100 (1 - |q - q_hat| / |q - mean(q)|); on the rates, every
+count of the encoders would read as misfit of an exact model.
 """
 from dataclasses import dataclass
 
