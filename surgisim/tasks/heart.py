@@ -89,7 +89,8 @@ def check_heart(where: str, s) -> None:
 METRICS = ("mode", "predictor", "rms_disturbance_mm", "rms_residual_mm", "residual_ratio", "residual_ratio_whole",
            "residual_offset_mm", "prediction_rms_mm", "freq_error_ratio", "time_unlocked_s", "step_residual_ratio",
            "recovery_time_s", "recovery_beats", "spot_to_target_rms_mm", "mark_lost_frames", "settle_s",
-           "final_stage", "loop_delay_s", "loop_lag_s", "loop_fit_percent") + tuple(k for k in krupa.METRICS if k != "final_stage")  # then Krupa's, the common ones last
+           "final_stage", "loop_delay_s", "loop_lag_s", "loop_fit_percent",
+           *(k for k in krupa.METRICS if k != "final_stage"))  # then Krupa's, the common ones last
 
 SETTLE_BREATHS = 2       # breathing periods after the motion's ramp before the metrics count
 STEP_WINDOW_BEATS = 2
@@ -123,7 +124,7 @@ class HeartTracking(Krupa):
         self.mark_lost_frames = 0                  # laser frames with the spot centre but not the whole mark
         self.drive_record = DriveRecord(self.controller)   # the stages' commands and encoders
         self.controller = TakeOver(self.drive_record, self.ready, self._take_over)
-        self.identified = None                           # the loop's DriveModel, identified at the take-over
+        self.identified = None                     # the loop's DriveModel, identified at the take-over
         self.predictors = self._predictors()       # the compensator's, built here: the filters' import is slow
 
     def _predictors(self) -> list:
