@@ -130,25 +130,25 @@ _SPHERE = np.column_stack([np.sqrt(1 - (1 - 2 * _K / 600) ** 2) * np.cos(np.pi *
                            np.sqrt(1 - (1 - 2 * _K / 600) ** 2) * np.sin(np.pi * (1 + 5**0.5) * _K), 1 - 2 * _K / 600])
 
 
-def seen_centroid(project, wMc: np.ndarray, centre: np.ndarray, radius: float, wMtip: np.ndarray) -> np.ndarray:
-    """Where a ball of radius (m) about centre (world) on the instrument's shaft shows in the image
-    of the camera at wMc (px; truth): the centroid of its surface points that face the camera and
-    that the drawn shaft (from the tip wMtip back SHAFT_LENGTH) does not hide, each weighted by
-    the solid angle it shows (cos / distance^2), through project (world points -> px, nan out of
-    view); nan unless it shows wholly in view. Not its centre's projection: the shaft hides part
-    of it."""
-    points = centre + radius * _SPHERE
+def seen_centroid(project, wMc: np.ndarray, centres: np.ndarray, radius: float, wMtip: np.ndarray) -> np.ndarray:
+    """Where balls of radius (m) about centres (n, 3; world) on the instrument's shaft show in the
+    image of the camera at wMc (px, (n, 2); truth): for each, the centroid of its surface points
+    that face the camera and that the drawn shaft (from the tip wMtip back SHAFT_LENGTH) does not
+    hide, each weighted by the solid angle it shows (cos / distance^2), through project (world
+    points -> px, nan out of view); nan for a ball that does not show wholly in view. Not its
+    centre's projection: the shaft hides part of it."""
+    points = (np.asarray(centres, dtype=float)[:, None, :] + radius * _SPHERE).reshape(-1, 3)
     view = wMc[:3, 3] - points
     distance = np.linalg.norm(view, axis=1)
-    facing = np.sum(_SPHERE * view, axis=1) / distance
+    facing = np.sum(np.tile(_SPHERE, (len(centres), 1)) * view, axis=1) / distance
     tip = wMtip[:3, 3]
     clear = segment_distances(wMc[:3, 3], points, tip, tip - SHAFT_LENGTH * wMtip[:3, 2]) > DRAWN_SHAFT_RADIUS
-    shown = (facing > 0) & clear
-    px = project(wMc, points[shown])
-    if not shown.any() or np.isnan(px).any():
-        return np.full(2, np.nan)
-    weight = facing[shown] / distance[shown] ** 2
-    return weight @ px / weight.sum()
+    shown = ((facing > 0) & clear).reshape(len(centres), -1)
+    px = project(wMc, points).reshape(len(centres), -1, 2)
+    weight = np.where(shown, (facing / distance**2).reshape(shown.shape), 0.0)
+    centroid = np.einsum("bk,bkc->bc", weight, np.where(shown[..., None], px, 0.0))
+    whole = shown.any(axis=1) & ~(shown & np.isnan(px[..., 0])).any(axis=1)
+    return np.where(whole[:, None], centroid / np.maximum(weight.sum(axis=1), 1e-300)[:, None], np.nan)
 
 
 def segment_distances(a0: np.ndarray, a1: np.ndarray, b0: np.ndarray, b1: np.ndarray) -> np.ndarray:
@@ -288,7 +288,7 @@ class Krupa(Loop):
         px = self._truth_px(points, wMtip)
         radius = self.scenario.lights.led_radius_m
         return {"laser_level": laser_level, "led_level": led_level, "spots_px": px[:len(spots)],
-                "leds_px": np.array([seen_centroid(self.project_truth, wMc, c, radius, wMtip) for c in centres]),
+                "leds_px": seen_centroid(self.project_truth, wMc, centres, radius, wMtip),
                 "led_centres_px": self.project_truth(wMc, centres), "centre_px": self.true_centre_px(),
                 "depth_m": self.true_depth(wMtip), "flashers_px": px[len(spots):]}
 

@@ -125,7 +125,8 @@ class Scene:
         if shape == "ball":
             lat = np.linspace(0.0, np.pi, 13)[:, None]
             lon = np.linspace(0.0, 2 * np.pi, 24, endpoint=False)[None, :]
-            radial = np.stack([np.sin(lat) * np.cos(lon), np.sin(lat) * np.sin(lon), np.cos(lat) + 0 * lon], -1).reshape(-1, 3)
+            radial = np.stack(np.broadcast_arrays(np.sin(lat) * np.cos(lon), np.sin(lat) * np.sin(lon), np.cos(lat)),
+                              axis=-1).reshape(-1, 3)
             at = np.arange(13 * 24).reshape(13, 24)   # vertex of (parallel from the +z pole, meridian)
             a, b, c_, d = at[:-1], at[1:], np.roll(at[1:], -1, axis=1), np.roll(at[:-1], -1, axis=1)
             indices = np.stack([a, b, c_, a, c_, d], -1).reshape(-1)
