@@ -33,6 +33,7 @@ MEANINGS = {
         "accel_limit": ("rad/s², m/s²", "per joint ([]: unlimited)"),
         "velocity_limit": ("rad/s, m/s", "per joint ([]: the URDF's)"),
         "encoder_resolution": ("rad, m", "per joint: the encoders read the joints rounded to it (0: exact); a 19-bit encoder per rotation, 1 um on the insertion"),
+        "encoder_noise_counts": ("counts", "the encoders' reading noise before the rounding, standard deviation: a still joint reads one count off 5% of the time mid-count"),
     },
     "Robot": {"camera_frame": ("", "the URDF link the camera rides on: `camera_0deg` or `camera_30deg`")},
     "Camera": {
@@ -122,6 +123,7 @@ MEANINGS = {
         "led_error_m": ("m", "error of each LED's believed place along the shaft, each sign drawn"),
         "backlash_error": ("", "relative error of the believed backlash, its sign drawn"),
         "tool_length_error_m": ("m", "the instrument's tip along its shaft, as believed (the tasks with a fixed camera; a camera on the holder has it in its registration)"),
+        "timestamp_jitter_s": ("s", "each frame's timestamp error (the controllers' time of the exposure), Gaussian, standard deviation; drawn per frame"),
     },
     "Timing": {
         "rate_hz": ("Hz", "control rate"),

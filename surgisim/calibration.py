@@ -17,7 +17,9 @@ camera's pose relative to the robot: the hand-eye transform of a camera on the h
 to camera), or a fixed camera's pose in the robot's (world) frame. The trocar error is the
 holder's base: the trocar frame the Pinocchio model is placed by (wMt). The tool length error is
 the instrument's: its tool frame (the tip) as believed lies that far along the true one's z (the
-shaft); a camera on the holder has it in its registration.
+shaft); a camera on the holder has it in its registration. The timestamp jitter is not drawn
+here: it is the standard deviation of each frame's stamp error, drawn per frame by the
+acquisition (camera/acquisition.py) from the seed's stream STAMP_STREAM.
 """
 from dataclasses import dataclass, field, replace
 
@@ -28,6 +30,7 @@ from surgisim.camera.model import Intrinsics
 from surgisim.linalg import homogeneous
 
 STREAM = 0xCA11B   # the seed's stream for calibration draws (np.random.SeedSequence entropy)
+STAMP_STREAM = 0x57A4   # the seed's stream for the frames' timestamp errors
 
 
 @dataclass(frozen=True)
@@ -43,6 +46,7 @@ class Errors:
     led_m: np.ndarray = field(default_factory=lambda: np.zeros(3))          # believed LED offsets = true + this
     backlash: float = 0.0                                    # believed backlash = true (1 + backlash)
     tool_length_m: float = 0.0                               # the believed tool frame this far along the true one's z
+    timestamp_jitter_s: float = 0.0                          # each frame's stamp = its exposure time + N(0, this^2)
 
 
 def draw(table, seed: int) -> Errors:
@@ -73,7 +77,8 @@ def draw(table, seed: int) -> Errors:
                   lag=s * table.lag_error * sign(),
                   led_m=s * table.led_error_m * np.array([sign() for _ in range(3)]),
                   backlash=s * table.backlash_error * sign(),
-                  tool_length_m=s * table.tool_length_error_m * sign())
+                  tool_length_m=s * table.tool_length_error_m * sign(),
+                  timestamp_jitter_s=s * table.timestamp_jitter_s)
 
 
 def intrinsics(true: Intrinsics, e: Errors) -> Intrinsics:

@@ -32,9 +32,9 @@ from surgisim.interrupt import building
 
 @dataclass(frozen=True)
 class Measurement:
-    """What perception made of one frame: the exposure time (s), the encoders latched at the
-    exposure, and named features (pixels, metres, ...), each None when lost. detail: what the
-    detector saw (blobs, matches), for recorders; not for control."""
+    """What perception made of one frame: its exposure's timestamp (s, the camera's Frame.stamp),
+    the encoders latched at the exposure, and named features (pixels, metres, ...), each None when
+    lost. detail: what the detector saw (blobs, matches), for recorders; not for control."""
 
     t: float
     encoders: np.ndarray

@@ -168,7 +168,9 @@ class Loop:
         self.believed_intrinsics = calibration.intrinsics(self.intrinsics, self.errors)
         self.projection = column_major(gl_projection(self.intrinsics, c.near_m, c.far_m))
         self.lighting = Lighting()
-        self.acquisition = Acquisition(steps(c.latency_s, dt), c.noise_std, np.random.default_rng(sc.run.seed))
+        self.acquisition = Acquisition(steps(c.latency_s, dt), c.noise_std, np.random.default_rng(sc.run.seed),
+                                       self.errors.timestamp_jitter_s,
+                                       np.random.default_rng([sc.run.seed, calibration.STAMP_STREAM]))
         self.camera_every = steps(1.0 / c.rate_hz, dt)
         self.exposure_s = exposure_s
         ctl = sc.sections.get("controller")
@@ -263,7 +265,8 @@ class Loop:
         self.load_phantom()
         self.add_distractors()
         cfg = getattr(self.scenario, key)
-        self.plant = FulcrumPlant(self.scene, self.scenario.source, cfg, key, tool_frame, frame_key)
+        self.plant = FulcrumPlant(self.scene, self.scenario.source, cfg, key, tool_frame, frame_key,
+                                  self.scenario.run.seed)
         tool_length = homogeneous(np.eye(3), [0.0, 0.0, self.errors.tool_length_m])
         self.model = FulcrumHolder(resolve(cfg.urdf), tool_frame, self.plant.wMt @ self.errors.trocar,
                                    self.errors.registration if camera_on_tool else tool_length)

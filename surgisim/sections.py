@@ -24,6 +24,9 @@ class Holder:
     # per joint, rad or m: the encoders read the joints rounded to this (0: exact); by default a
     # 19-bit absolute encoder on each rotation, 1 um on the insertion
     encoder_resolution: tuple = vector([2 * math.pi / 2**19, 2 * math.pi / 2**19, 1e-6, 2 * math.pi / 2**19], n=4, lo=0.0)
+    # the reading's noise before the rounding, in counts (standard deviation): a still joint reads
+    # one count off 5% of the time mid-count, half the time at a count's edge
+    encoder_noise_counts: float = num(0.25, lo=0.0)
 
 
 @dataclass(frozen=True)
@@ -142,6 +145,7 @@ class Calibration:
     led_error_m: float = num(0.0002, lo=0.0)              # each LED's place along the shaft
     backlash_error: float = num(0.1, lo=0.0, hi=0.9)      # relative, the transmission's backlash
     tool_length_error_m: float = num(0.0005, lo=0.0)      # the instrument's tip along its shaft (a fixed camera's tasks)
+    timestamp_jitter_s: float = num(0.0001, lo=0.0, hi=1.0)  # each frame's stamp error, standard deviation
 
 
 @dataclass(frozen=True)

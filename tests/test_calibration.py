@@ -39,6 +39,42 @@ def test_a_focal_belief_scales_the_convergence_rate(make_sim):
     assert rates["minus"] / rates["plus"] == pytest.approx(1.1 / 0.9, rel=0.05), rates
 
 
+class Stamps:
+    """An observer keeping each delivered frame's true exposure time, the time the controller was
+    told (its measurement's), and the frame's image."""
+
+    def __init__(self):
+        self.true, self.told, self.images = [], [], []
+
+    def frame(self, sim, frame, measurement):
+        self.true.append(frame.t)
+        self.told.append(measurement.t)
+        self.images.append(frame.image)
+
+
+def stamped_run(make_sim, *overrides) -> Stamps:
+    sim = make_sim("laparoscope_centering", "camera.rate_hz=100", "controller.rate_hz=100", *overrides)
+    stamps = Stamps()
+    sim.attach(stamps)
+    sim.run(2.0)
+    return stamps
+
+
+def test_the_controller_sees_each_frame_at_its_jittered_timestamp(make_sim):
+    """The measurements carry the camera's timestamp, the exposure time off by a Gaussian error of
+    timestamp_jitter_s (1 ms here, 200 frames: the sample's standard deviation within 15%, its mean
+    within 4 standard errors of 0); the jitter's draws leave the image noise's as they were, and
+    with calibration.scale = 0 the stamps are the exposure times."""
+    jittered = stamped_run(make_sim, "calibration.timestamp_jitter_s=0.001")
+    error = np.array(jittered.told) - np.array(jittered.true)
+    assert len(error) >= 190
+    assert 0.85e-3 < error.std() < 1.15e-3, error.std()
+    assert abs(error.mean()) < 4 * 1e-3 / np.sqrt(len(error)), error.mean()
+    exact = stamped_run(make_sim, "calibration.scale=0")
+    np.testing.assert_array_equal(exact.told, exact.true)
+    np.testing.assert_array_equal(jittered.images[0], exact.images[0])
+
+
 def test_centering_converges_with_large_calibration_errors():
     """Focal 10% off, the trocar 3 mm off, the depth estimate twice the truth (issue 15's
     acceptance; seeds 0-4 in ROBUSTNESS.md): still below half a pixel."""

@@ -16,8 +16,10 @@ RECOVERY_S = 2.0        # the time the spot is allowed to come back within it af
 
 
 def _run(duration: float, *faults: str, recorder=None) -> tuple:
-    """(metrics, sim, control-step times, joints at them, true error per frame, frame times)."""
-    sim = make_simulation(load("laparoscope_centering", (*faults, f"run.duration_s={duration}")), recorder=recorder)
+    """(metrics, sim, control-step times, joints at them, true error per frame, frame times). The
+    encoders without their reading noise: a joint held still reads still."""
+    sim = make_simulation(load("laparoscope_centering", (*faults, f"run.duration_s={duration}", "robot.encoder_noise_counts=0")),
+                          recorder=recorder)
     try:
         metrics = sim.run()
     finally:

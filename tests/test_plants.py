@@ -31,8 +31,10 @@ ENDOSCOPE_DT = 0.02             # endoscope_breathing's physics step, s
 PROPERTY = settings(max_examples=100, deadline=None, derandomize=True, database=None)
 
 # the holder's drives: ideal; a lag of 20 ms; slow drives (lag, acceleration and lowered velocity limits)
-DRIVES = {"ideal": {}, "lagged": {"time_constant_s": 0.02},
-          "slow": {"time_constant_s": 0.005, "accel_limit": (4.0, 4.0, 0.2, 8.0), "velocity_limit": (0.5, 0.5, 0.02, 1.0)}}
+# (the encoders' reading noise off: test_holder_encoders_read_to_a_count_with_their_noise has it)
+DRIVES = {"ideal": {"encoder_noise_counts": 0.0}, "lagged": {"time_constant_s": 0.02, "encoder_noise_counts": 0.0},
+          "slow": {"time_constant_s": 0.005, "accel_limit": (4.0, 4.0, 0.2, 8.0), "velocity_limit": (0.5, 0.5, 0.02, 1.0),
+                   "encoder_noise_counts": 0.0}}
 # the transmission: the scenario's (backlash 0.05 rad), and with a dead zone and compliant cables
 TRANSMISSIONS = {"scenario": {}, "dead zone, compliance": {"dead_zone_rad": 0.02, "compliance": 0.3}}
 
@@ -43,7 +45,7 @@ def plants():
     holder = load("laparoscope_centering")
     scope = load("endoscope_breathing")
     out = {"holder": {name: fulcrum.FulcrumPlant(scene, holder.source, dataclasses.replace(holder.robot, **drive), "robot",
-                                                 holder.robot.camera_frame, "robot.camera_frame")
+                                                 holder.robot.camera_frame, "robot.camera_frame", 0)
                       for name, drive in DRIVES.items()},
            "endoscope": {name: CableEndoscope(scene, scope.source, scope.endoscope,
                                               dataclasses.replace(scope.transmission, **cables))
@@ -109,6 +111,39 @@ def test_holder_stays_within_its_limits_and_holds_as_its_drives(plants, start, s
                     assert np.all(np.abs(new_rate[free]) >= np.abs(rate[free]) * decay * (1 - 1e-9) - 1e-12)
             q, rate = q_next, new_rate
     assert (plant.joint_limit_violations, plant.velocity_limit_violations) == counts
+
+
+def test_holder_encoders_read_to_a_count_with_their_noise():
+    """The scenario's encoders (noise 0.25 counts, standard deviation, then rounded to a count),
+    16,000 readings each: joints held still mid-count read one count off with probability
+    2 (1 - Phi(2)) = 4.55%, never two (6 standard deviations); joints at a count's edge read the
+    count above half the time; every read within a physics step gives the same reading."""
+    scene = Scene()
+    holder = load("laparoscope_centering")
+    try:
+        plant = fulcrum.FulcrumPlant(scene, holder.source, holder.robot, "robot", holder.robot.camera_frame,
+                                     "robot.camera_frame", 0)
+        r = plant.encoder_resolution
+        count = np.array([0.1, -0.2, 0.07, 0.3]) // r
+
+        def readings(offset: float) -> np.ndarray:
+            """Counts read, less the count the joints lie in, with the joints at count + offset."""
+            plant.q = (count + offset) * r
+            out = []
+            for _ in range(4000):
+                plant.advance(DT)                     # no command: the joints stay where they are
+                np.testing.assert_array_equal(plant.encoders(), plant.encoders())
+                out.append(np.round(plant.encoders() / r - count, 6))
+            np.testing.assert_array_equal(plant.q, (count + offset) * r)
+            return np.array(out)
+
+        middle = readings(0.0)
+        assert set(np.unique(middle)) <= {-1.0, 0.0, 1.0}
+        assert 0.038 < np.mean(middle != 0.0) < 0.054, np.mean(middle != 0.0)
+        edge = readings(0.5)
+        assert 0.47 < np.mean(edge >= 1.0) < 0.53, np.mean(edge >= 1.0)
+    finally:
+        scene.close()
 
 
 def test_holder_counts_the_steps_beyond_its_limits_once_they_are_bypassed(plants):

@@ -15,9 +15,12 @@ def test_reaches_the_goal_from_test_moves(make_sim):
     assert metrics["jacobian_error_initial"] < 0.05      # the test moves' central differences
     assert metrics["final_stage"] == "done"
     assert metrics["joint_limit_violations"] == 0 and metrics["velocity_limit_violations"] == 0
-    # the controller moved only the joints it identified
+    # the controller moved only the joints it identified: the others never read more than the
+    # encoders' flicker (a count either way) and end where they started (truth)
     q = np.array(sim.history.q)
-    assert np.ptp(q[:, 2]) == 0 and np.ptp(q[:, 3]) == 0
+    flicker = 2 * sim.plant.encoder_resolution[2:] * (1 + 1e-6)
+    assert np.all(np.ptp(q[:, 2:], axis=0) <= flicker), np.ptp(q[:, 2:], axis=0)
+    np.testing.assert_array_equal(sim.plant.q[2:], sim.scenario.robot.q0[2:])
 
 
 def test_broyden_converges_from_a_40_percent_wrong_jacobian_and_learns_along_the_way(make_sim):

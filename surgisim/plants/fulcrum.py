@@ -3,7 +3,10 @@
 A command (joint rates, rad/s and m/s) is clipped to the velocity limits when it reaches the
 drives; over each physics step the drives respond (a first-order lag and an acceleration limit,
 ideal by default; kinematics/joints.py), the joints integrate within their position limits and
-PyBullet's robot is posed; the fulcrum error is measured on PyBullet's shaft link (truth).
+PyBullet's robot is posed; the fulcrum error is measured on PyBullet's shaft link (truth). The
+encoders are read once a physics step: the joints plus a Gaussian reading noise of
+encoder_noise_counts counts (its standard deviation), rounded to the encoders' resolution; every
+read within a step gives that reading, so that who reads does not change the draws.
 
 The plant counts, from its true state over the physics steps it has advanced, the steps at whose
 end a joint lies beyond its position limits (joint_limit_violations) and the steps over which a
@@ -21,12 +24,15 @@ from surgisim.linalg import homogeneous, rpy_matrix
 from surgisim.errors import ScenarioError, loading
 
 
+ENCODER_STREAM = 0xE9C0   # the seed's stream for the encoders' reading noise
+
+
 class FulcrumPlant:
     """The holder of the scenario table `key` ("robot", "instrument"); tool_frame the URDF link
     its kinematics are about (the camera, the instrument tip), chosen by the scenario key
-    frame_key."""
+    frame_key; seed the run's (run.seed), for the encoders' noise."""
 
-    def __init__(self, scene, source: str, cfg, key: str, tool_frame: str, frame_key: str):
+    def __init__(self, scene, source: str, cfg, key: str, tool_frame: str, frame_key: str, seed: int):
         self.scene = scene
         self.wMt = homogeneous(rpy_matrix(np.radians(cfg.trocar_rpy_deg)), cfg.trocar_xyz)
         urdf = resolve(cfg.urdf)
@@ -41,6 +47,8 @@ class FulcrumPlant:
         self.shaft_link = self.links[SHAFT_LINK]
         self.time_constant = cfg.time_constant_s
         self.encoder_resolution = np.array(cfg.encoder_resolution)
+        self.encoder_noise = cfg.encoder_noise_counts
+        self.rng = np.random.default_rng([seed, ENCODER_STREAM])
         self.accel_limit = np.array(cfg.accel_limit) if cfg.accel_limit else np.full(4, np.inf)
         self.velocity_limit = np.array(cfg.velocity_limit) if cfg.velocity_limit else self.holder.velocity_limit
         q0 = np.array(cfg.q0)
@@ -56,10 +64,15 @@ class FulcrumPlant:
         self.fulcrum_now = self.fulcrum_max = self.fulcrum_error()
         self.joint_limit_violations = 0      # physics steps (see the module docstring)
         self.velocity_limit_violations = 0
+        self.reading = self._read()
+
+    def _read(self) -> np.ndarray:
+        noise = self.encoder_noise * self.rng.standard_normal(4) if self.encoder_noise > 0 else 0.0
+        return quantised(self.q + noise * self.encoder_resolution, self.encoder_resolution)
 
     def encoders(self) -> np.ndarray:
-        """The joints as the encoders read them: rounded to their resolution."""
-        return quantised(self.q, self.encoder_resolution)
+        """The joints as the encoders read them in this physics step (see the module docstring)."""
+        return self.reading.copy()
 
     def camera_pose(self) -> np.ndarray:
         """The tool frame's pose as PyBullet has it (the camera, eye-in-hand)."""
@@ -74,6 +87,7 @@ class FulcrumPlant:
         self.joint_limit_violations += beyond_position(self.q, self.holder.lower, self.holder.upper)
         self.velocity_limit_violations += beyond_rate(self.qdot, self.velocity_limit)
         self.scene.set_joints(self.robot, self.q)
+        self.reading = self._read()
         self.fulcrum_now = self.fulcrum_error()
         self.fulcrum_max = max(self.fulcrum_max, self.fulcrum_now)
 

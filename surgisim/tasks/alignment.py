@@ -112,7 +112,7 @@ class Alignment(Loop):
                 features[name] = self._landmark(name, blob)
             else:
                 features[name] = None if blob is None else blob.uv
-        self.measurement = Measurement(frame.t, frame.encoders, features)
+        self.measurement = Measurement(frame.stamp, frame.encoders, features)
         self.inform_controller()
         self.measured.append(features)
         self.truth.append(frame.truth["features_px"])

@@ -331,7 +331,7 @@ class Berry(Loop):
         self.features_lost_frames += not found
         self.true_s.append(frame.truth["s"])
         self.measured_s.append(self.detection.box.value if found else np.full(3, np.nan))
-        self.measurement = Measurement(frame.t, frame.encoders, {"box": self.detection.box.value if found else None},
+        self.measurement = Measurement(frame.stamp, frame.encoders, {"box": self.detection.box.value if found else None},
                                        self.detection)
 
     def task_metrics(self) -> dict:

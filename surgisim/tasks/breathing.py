@@ -125,7 +125,7 @@ class Breathing(Loop):
 
     def process(self, frame: Frame) -> None:
         blob = find_marker(cv2.cvtColor(frame.image, cv2.COLOR_RGB2HSV), self.detector)
-        self.measurement = Measurement(frame.t, frame.encoders, {"mark": None if blob is None else blob.uv}, blob)
+        self.measurement = Measurement(frame.stamp, frame.encoders, {"mark": None if blob is None else blob.uv}, blob)
         self.inform_controller()
         self.measured_px.append(blob.uv if blob is not None else np.full(2, np.nan))
         self.true_px.append(frame.truth["mark_px"])

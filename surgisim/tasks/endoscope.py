@@ -217,7 +217,7 @@ class Endoscope(Loop):
         if self.tracker is None:
             self._start_tracking(frame)
         match = self.tracker(frame.image)
-        self.measurement = Measurement(frame.t, frame.encoders, {"patch": match.uv}, match)
+        self.measurement = Measurement(frame.stamp, frame.encoders, {"patch": match.uv}, match)
         self.inform_controller()
         t = frame.t
         self.true_px.append(self.target_px(frame.truth["wMc"], t))

@@ -144,7 +144,7 @@ class HeartTracking(Krupa):
         """Each laser frame with the spot centre and the mark (beside the spots, the lasers do not
         hide it) gives a sample y = T - p with x = p, both at its exposure."""
         det = super().perceive(frame)
-        t = frame.step * self.dt
+        t = frame.stamp
         if self.frames[-1]["group"] != "laser" or self.centre is None or self.centre.t != t:
             return det
         blob = find_marker(cv2.cvtColor(frame.image, cv2.COLOR_RGB2HSV), self.mark_detector)

@@ -295,7 +295,7 @@ class Krupa(Loop):
     # --- perception ----------------------------------------------------------------------------
     def process(self, frame: Frame) -> None:
         det = self.perceive(frame)
-        self.measurement = PartsMeasurement(frame.t, frame.encoders, {"centre": self.centre, "depth": self.depth}, det)
+        self.measurement = PartsMeasurement(frame.stamp, frame.encoders, {"centre": self.centre, "depth": self.depth}, det)
 
     def perceive(self, frame: Frame):
         """Blink detection, the spot centre or the cross-ratio depth of a delivered frame; its
@@ -304,16 +304,15 @@ class Krupa(Loop):
         index = len(self.frames)
         group = "laser" if index % 2 == 0 else "led"   # the acquisition's schedule, not the lights'
         det = self.detector.detect(frame.image, group)
-        t = frame.step * self.dt
         if group == "laser":
             centre = spot_centre(det.features) if det.features is not None else None
-            self.centre = Measurement(t, centre) if centre is not None else None
+            self.centre = Measurement(frame.stamp, centre) if centre is not None else None
         else:
             # The markers of this frame with the spot centre of the last laser frame, one frame older.
             depth = (depth_from_cross_ratio(det.features, self.centre.value, self.led_offsets_m)
                      if det.features is not None and self.centre is not None else None)
-            self.depth = Measurement(t, depth) if depth is not None else None
-        self.frames.append({"t": t, "group": group, "detection": det, "truth": frame.truth,
+            self.depth = Measurement(frame.stamp, depth) if depth is not None else None
+        self.frames.append({"t": frame.t, "group": group, "detection": det, "truth": frame.truth,
                             "centre": None if self.centre is None else self.centre.value,
                             "depth": None if self.depth is None or group == "laser" else self.depth.value,
                             "stage": self.stages.stage})

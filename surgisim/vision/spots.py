@@ -135,4 +135,4 @@ class SpotPerception:
 
     def perceive(self, frame) -> Measurement:
         det = detect_spot(frame.image, self.params)
-        return Measurement(frame.t, frame.encoders, {"spot": det.spot.uv if det.spot is not None else None}, det)
+        return Measurement(frame.stamp, frame.encoders, {"spot": det.spot.uv if det.spot is not None else None}, det)

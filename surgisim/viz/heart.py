@@ -35,7 +35,7 @@ class HeartRecorder(KrupaRecorder):
         self.organ_pose(t, sim.organ.pose(t))
         rec.log("plots/target/true", rr.Scalars(1e3 * float(sim.true_target(t)[2] - self._rest_z)))
         comp = sim.compensator
-        if comp is None or not sim.track or sim.measured is None or sim.measured[0] != t:
+        if comp is None or not sim.track or sim.measured is None or sim.measured[0] != frame.stamp:
             return
         _, x, y = sim.measured
         rec.log("plots/target/measured", rr.Scalars(1e3 * float((x + y)[2] - self._rest_z)))
