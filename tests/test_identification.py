@@ -22,8 +22,8 @@ def drive(commands: np.ndarray, delay: int, tau: float, resolution: float = 0.0)
         pending.append((k + delay, u))
         while pending and pending[0][0] <= k:
             applied = pending.pop(0)[1]
-        qdot = respond(qdot, applied, PERIOD, tau, np.full(len(q), 50.0))
-        q = q + qdot * PERIOD
+        qdot, mean = respond(qdot, applied, PERIOD, tau, np.full(len(q), 50.0))
+        q = q + mean * PERIOD
     return np.array(encoders)
 
 

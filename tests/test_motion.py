@@ -344,12 +344,36 @@ def test_drive_response_time_constant_and_acceleration_limit():
     for dt, tau in ((0.001, 0.02), (0.002, 0.004)):   # fine and coarse steps (heart_tracking's drives)
         qdot, trace = np.zeros(1), []
         for _ in range(200):
-            qdot = respond(qdot, np.ones(1), dt, tau, np.full(1, np.inf))
+            qdot, _ = respond(qdot, np.ones(1), dt, tau, np.full(1, np.inf))
             trace.append(qdot[0])
         assert trace[round(tau / dt) - 1] == pytest.approx(1 - np.exp(-1), abs=0.01)   # 63% at one time constant
-    qdot = respond(np.zeros(1), np.ones(1), dt, 0.0, np.full(1, 50.0))
-    assert qdot[0] == pytest.approx(50.0 * dt)                                   # acceleration capped
-    assert respond(np.zeros(1), np.ones(1), dt, 0.0, np.full(1, np.inf))[0] == 1.0  # ideal drive
+    qdot, mean = respond(np.zeros(1), np.ones(1), dt, 0.0, np.full(1, 50.0))
+    assert qdot[0] == pytest.approx(50.0 * dt) and mean[0] == pytest.approx(25.0 * dt)   # acceleration capped: a ramp
+    assert respond(np.zeros(1), np.ones(1), dt, 0.0, np.full(1, np.inf)) == (1.0, 1.0)  # ideal drive
+
+
+def test_a_lagged_drive_moves_the_same_whatever_its_step():
+    """A 20 ms lag driven by a step of 1 rad/s for 0.08 s, then held at 0: stepped at 0.5, 4 and
+    40 ms (the breathing task's physics step and control period), the joint lies where the
+    continuous solution puts it, t - tau (1 - exp(-t / tau)), to 1e-12, at every 40 ms."""
+    from surgisim.kinematics.joints import respond
+
+    tau, limit = 0.02, np.full(1, np.inf)
+    exact = {}
+    for dt in (0.0005, 0.004, 0.04):
+        q, qdot, out = 0.0, np.zeros(1), []
+        for k in range(round(0.2 / dt)):
+            qdot, mean = respond(qdot, np.ones(1) if (k + 0.5) * dt < 0.08 else np.zeros(1), dt, tau, limit)
+            q += mean[0] * dt
+            if round((k + 1) * dt / 0.04, 9).is_integer():
+                out.append(q)
+        exact[dt] = np.array(out)
+    t = np.arange(1, 6) * 0.04
+    on = np.minimum(t, 0.08)
+    off = np.maximum(t - 0.08, 0.0)
+    continuous = on - tau * (1 - np.exp(-on / tau)) + (1 - np.exp(-0.08 / tau)) * tau * (1 - np.exp(-off / tau))
+    for trace in exact.values():
+        np.testing.assert_allclose(trace, continuous, atol=1e-12, rtol=0)
 
 
 def test_a_scenario_replays_a_recorded_profile():

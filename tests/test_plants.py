@@ -97,15 +97,17 @@ def test_holder_stays_within_its_limits_and_holds_as_its_drives(plants, start, s
             assert np.all(np.abs(plant.encoders() - q_next) <= plant.encoder_resolution / 2 * (1 + 1e-9) + 1e-15)
             assert np.all(np.isfinite(q_next))
             assert np.all(lower <= q_next) and np.all(q_next <= upper), q_next
-            new_rate = (q_next - q) / DT            # how fast each joint actually moved over the step
-            assert np.all(np.abs(new_rate) <= vmax * (1 + 1e-9)), (new_rate, vmax)
+            moved = (q_next - q) / DT               # how fast each joint actually moved over the step
+            assert np.all(np.abs(moved) <= vmax * (1 + 1e-9)), (moved, vmax)
             assert plant.fulcrum_now < 1e-12        # the shaft through the trocar point (PyBullet's links)
+            new_rate = plant.qdot.copy()            # the drives' rates at the step's end
             if u is None:      # hold still: the drives decelerate, never reverse (a joint stop halts at once)
                 free = (q_next > lower) & (q_next < upper)
                 assert np.all(new_rate * rate >= 0.0) and np.all(np.abs(new_rate) <= np.abs(rate) * (1 + 1e-9) + 1e-12)
+                assert np.all(moved * rate >= 0.0)  # nor does the joint move back
                 assert np.all(np.abs(new_rate - rate)[free] <= (plant.accel_limit * DT * (1 + 1e-9) + 1e-12)[free])
                 if plant.time_constant == 0 and np.all(np.isinf(plant.accel_limit)):
-                    np.testing.assert_array_equal(new_rate, 0.0)   # an ideal drive stops within the step
+                    np.testing.assert_array_equal(moved, 0.0)      # an ideal drive stops within the step
                 elif np.all(np.isinf(plant.accel_limit)):          # a lag: no faster than exp(-dt / tau)
                     decay = np.exp(-DT / plant.time_constant)
                     assert np.all(np.abs(new_rate[free]) >= np.abs(rate[free]) * decay * (1 - 1e-9) - 1e-12)

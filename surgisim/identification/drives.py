@@ -3,12 +3,17 @@ commands it issued and the encoders it read at each control step (seed 004, "Man
 model": velocity-controlled axes, a first-order lag H(s) = 1 / (1 + tau s), behind the loop's
 compute delay). A real holder's loop latency is measured so; a calibrated value is a belief.
 
-Model per axis, at the control period T (s), from the encoder rate v_k = (q_k - q_{k-1}) / T:
-    v_k = a v_{k-1} + b u_{k-d},   a = exp(-T / tau),
-u the command issued at step k, b / (1 - a) the drive's gain (1 when its encoders read its own
-units). A command issued at step n reaches the drive after the compute delay and first shows in
-the encoders read one period after that: the compute delay is (d - 1) T. The lead a law needs,
-from its command to the joints' response, is the compute delay plus tau.
+Model per axis, at the control period T (s), from the encoder rate v_k = (q_k - q_{k-1}) / T, the
+mean rate over period k: with the command held over each period (zero-order hold), the lag's
+exact solution gives
+    v_k = a v_{k-1} + b [(1 - c) u_{k-d} + (c - a) u_{k-d-1}],   a = exp(-T / tau),
+    c = tau (1 - a) / T,
+u the command issued at step k, b the drive's gain (1 when its encoders read its own units); c is
+the share of a rate's gap the mean over a period still lacks, so a command shows partly in the
+period it reaches the drive and partly in the next. A command issued at step n reaches the drive
+after the compute delay; the period after that is the first whose encoders show it: the compute
+delay is (d - 1) T. The lead a law needs, from its command to the joints' response, is the
+compute delay plus tau.
 Fitted by output error (v_hat simulated from the commands alone, so noise and quantisation in
 the encoders do not bias a as they would in a least-squares ARX fit): for each d in
 1..max_delay + 1 a golden-section search on a, b in closed form for each a; the d with the least
@@ -22,6 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+MIN_FIT = 90.0             # percent: an identified model that fits worse is not used (loop_model)
 GOLDEN = (np.sqrt(5.0) - 1.0) / 2.0
 SEARCH_STEPS = 40          # golden-section steps on a in [0, A_MAX]: |bracket| 0.618^40 ~ 4e-9
 A_MAX = 0.999              # tau up to ~1000 control periods
@@ -64,21 +70,28 @@ def _lagged(u: np.ndarray, a: np.ndarray) -> np.ndarray:
     return s
 
 
-def _error(v: np.ndarray, u: np.ndarray, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _input(u_d: np.ndarray, u_d1: np.ndarray, a: np.ndarray) -> np.ndarray:
+    """(1 - c) u_{k-d} + (c - a) u_{k-d-1} per axis (column), c = tau (1 - a) / T = (a - 1) / ln a."""
+    log_a = np.log(np.clip(a, 1e-300, None))
+    c = np.where(a > 0, (a - 1) / np.where(a > 0, log_a, -1.0), 0.0)
+    return (1 - c) * u_d + (c - a) * u_d1
+
+
+def _error(v: np.ndarray, u_d: np.ndarray, u_d1: np.ndarray, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Per axis (column), the squared error of the output-error model with its a and the best b;
     and v_hat."""
-    s = _lagged(u, a)
+    s = _lagged(_input(u_d, u_d1, a), a)
     b = (v * s).sum(axis=0) / np.maximum((s * s).sum(axis=0), 1e-300)
     v_hat = b * s
     return ((v - v_hat) ** 2).sum(axis=0), v_hat
 
 
-def _best_a(v: np.ndarray, u: np.ndarray) -> np.ndarray:
+def _best_a(v: np.ndarray, u_d: np.ndarray, u_d1: np.ndarray) -> np.ndarray:
     """Per axis, the a in [0, A_MAX] of least error (golden section, all axes at once)."""
     lo, hi = np.zeros(v.shape[1]), np.full(v.shape[1], A_MAX)
     for _ in range(SEARCH_STEPS):
         x1, x2 = hi - GOLDEN * (hi - lo), lo + GOLDEN * (hi - lo)
-        left = _error(v, u, x1)[0] < _error(v, u, x2)[0]
+        left = _error(v, u_d, u_d1, x1)[0] < _error(v, u_d, u_d1, x2)[0]
         hi, lo = np.where(left, x2, hi), np.where(left, lo, x1)
     return (lo + hi) / 2
 
@@ -95,8 +108,9 @@ def identify(commands, encoders, period_s: float, max_delay: int = 4, min_rate=1
     best = None
     for d in range(1, max_delay + 2):
         u_d = np.vstack([np.zeros((d - 1, len(axes))), u[:len(u) - d, axes]])   # u_{k-d}, k = 1..n-1
-        a = _best_a(v, u_d)
-        errors, v_hat = _error(v, u_d, a)
+        u_d1 = np.vstack([np.zeros((1, len(axes))), u_d[:-1]])                  # u_{k-d-1}
+        a = _best_a(v, u_d, u_d1)
+        errors, v_hat = _error(v, u_d, u_d1, a)
         if best is None or errors.sum() < best[0]:
             best = (float(errors.sum()), d, a, v_hat)
     _, d, a, v_hat = best
@@ -106,3 +120,14 @@ def identify(commands, encoders, period_s: float, max_delay: int = 4, min_rate=1
     fit = 100 * (1 - np.linalg.norm(q_axes - q_hat, axis=0) / np.maximum(spread, 1e-300))
     tau = float(np.median(-period_s / np.log(np.clip(a, 1e-12, A_MAX))))
     return DriveModel((d - 1) * period_s, tau, float(fit.min()), tuple(axes))
+
+
+def loop_model(record: DriveRecord, period_s: float, resolution, believed: tuple[float, float]):
+    """(compute delay s, drives' time constant s, the DriveModel or None) for a law's lead: as
+    identified from the record on the axes commanded over a count of the encoders (resolution,
+    per joint) per period at least, or the beliefs (delay, time constant) when nothing was so
+    commanded or the fit is under MIN_FIT."""
+    model = identify(record.commands, record.encoders, period_s, min_rate=np.asarray(resolution) / period_s)
+    if model is None or model.fit_percent < MIN_FIT:
+        return (*believed, model)
+    return model.delay_s, model.time_constant_s, model

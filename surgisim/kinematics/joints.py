@@ -26,7 +26,7 @@ def beyond_rate(qdot: np.ndarray, vmax: np.ndarray) -> bool:
 
 
 def integrate(q: np.ndarray, qdot: np.ndarray, dt: float, lower: np.ndarray, upper: np.ndarray):
-    """One explicit Euler step clamped to the position limits.
+    """One step at the mean rate qdot over it (units/s), clamped to the position limits.
 
     Returns (q_next, qdot_applied): a joint driven into a limit stops there and its applied rate
     is what it actually moved.
@@ -36,15 +36,26 @@ def integrate(q: np.ndarray, qdot: np.ndarray, dt: float, lower: np.ndarray, upp
 
 
 def respond(qdot: np.ndarray, qdot_cmd: np.ndarray, dt: float, time_constant: float,
-            accel_limit: np.ndarray) -> np.ndarray:
-    """The joint rates after one step of a velocity-controlled drive (seed 004, "Manipulator
-    model": the velocity-controlled robot H(s)): a first-order lag of time_constant (s) towards
-    the command, held over the step (exact at the step's end for any dt: 1 - exp(-dt / tau) of
-    the gap; Euler's dt / tau made a 4 ms drive stepped at 2 ms reach 75% in one time constant),
-    its acceleration clipped to accel_limit (per joint, units/s^2). time_constant 0 and infinite
-    limits give the command itself (an ideal drive)."""
-    target = qdot_cmd if time_constant <= 0 else qdot + (qdot_cmd - qdot) * -np.expm1(-dt / time_constant)
-    return qdot + np.clip(target - qdot, -accel_limit * dt, accel_limit * dt)
+            accel_limit: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """One step of a velocity-controlled drive (seed 004, "Manipulator model": the
+    velocity-controlled robot H(s)), the command held over it: (the joint rates at the step's
+    end, their mean over the step), per joint. A first-order lag of time_constant tau (s) towards
+    the command, solved exactly: the rate closes 1 - exp(-dt / tau) of the gap and its mean over
+    the step, what the joint moves by, closes 1 - tau (1 - exp(-dt / tau)) / dt of it, for any dt
+    (Euler's dt / tau made a 4 ms drive stepped at 2 ms reach 75% in one time constant). Where
+    the change would exceed accel_limit (per joint, units/s^2) it is that limit's ramp, whose
+    mean is the average of its ends. time_constant 0 and infinite limits give the command itself
+    (an ideal drive)."""
+    gap = qdot_cmd - qdot
+    if time_constant <= 0:
+        end, mean = qdot_cmd, qdot_cmd
+    else:
+        x = dt / time_constant
+        end, mean = qdot + gap * -np.expm1(-x), qdot + gap * (1.0 + np.expm1(-x) / x)
+    limit = accel_limit * dt
+    ramp = np.abs(end - qdot) > limit
+    end = np.where(ramp, qdot + np.clip(end - qdot, -limit, limit), end)
+    return end, np.where(ramp, (qdot + end) / 2, mean)
 
 
 def quantised(q: np.ndarray, resolution: np.ndarray) -> np.ndarray:

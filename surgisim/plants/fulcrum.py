@@ -2,8 +2,9 @@
 
 A command (joint rates, rad/s and m/s) is clipped to the velocity limits when it reaches the
 drives; over each physics step the drives respond (a first-order lag and an acceleration limit,
-ideal by default; kinematics/joints.py), the joints integrate within their position limits and
-PyBullet's robot is posed; the fulcrum error is measured on PyBullet's shaft link (truth). The
+ideal by default; kinematics/joints.py), the joints move by the drives' mean rate over the
+step (the lag's exact solution: the same motion whatever the physics step) within their position
+limits and PyBullet's robot is posed; the fulcrum error is measured on PyBullet's shaft link (truth). The
 encoders are read once a physics step: the joints plus a Gaussian reading noise of
 encoder_noise_counts counts (its standard deviation), rounded to the encoders' resolution; every
 read within a step gives that reading, so that who reads does not change the draws.
@@ -82,10 +83,14 @@ class FulcrumPlant:
         self.qdot_cmd = np.zeros(4) if qdot is None else saturate(qdot, self.velocity_limit)
 
     def advance(self, dt: float) -> None:
-        qdot = self.drive_speed * respond(self.qdot, self.qdot_cmd, dt, self.time_constant, self.accel_limit)
-        self.q, self.qdot = integrate(self.q, qdot, dt, self.holder.lower, self.holder.upper)
-        self.joint_limit_violations += beyond_position(self.q, self.holder.lower, self.holder.upper)
-        self.velocity_limit_violations += beyond_rate(self.qdot, self.velocity_limit)
+        end, mean = respond(self.qdot, self.qdot_cmd, dt, self.time_constant, self.accel_limit)
+        lower, upper = self.holder.lower, self.holder.upper
+        self.q, moved = integrate(self.q, self.drive_speed * mean, dt, lower, upper)
+        # the drives' rates at the step's end; a joint stopped at a limit keeps what it moved
+        stopped = ((self.q <= lower) & (mean < 0)) | ((self.q >= upper) & (mean > 0))
+        self.qdot = np.where(stopped, moved, self.drive_speed * end)
+        self.joint_limit_violations += beyond_position(self.q, lower, upper)
+        self.velocity_limit_violations += beyond_rate(moved, self.velocity_limit)
         self.scene.set_joints(self.robot, self.q)
         self.reading = self._read()
         self.fulcrum_now = self.fulcrum_error()
