@@ -245,6 +245,9 @@ MEANINGS = {
         "heart_hz": ("Hz", "nominal heart rate (0: not modelled)"),
         "depth_m": ("m", "the depth estimate in the Jacobian"),
         "desired_px": ("px", "goal pixel ([]: the believed principal point cx, cy)"),
+        "loop_model": ("", "the lead's compute delay and drives' lag: identified from the excitation, or the calibration's beliefs (no excitation)"),
+        "excitation_s": ("s", "how long pitch and yaw follow the random binary excitation from the start, before the compensator"),
+        "excitation_rate": ("rad/s", "the excitation's rate, its sign drawn each control period"),
     },
     "Tracking": {
         "predictor": ("", "harmonic bank, repetitive (one period back) or last_sample (none)"),

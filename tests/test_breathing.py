@@ -3,6 +3,7 @@ predictor's reference correction against feedback alone (issue: physiological mo
 import numpy as np
 import pytest
 
+from conftest import load_error
 from surgisim.errors import ScenarioError
 
 
@@ -26,6 +27,22 @@ def test_prediction_keeps_the_residual_within_a_fifth_of_the_breathing_after_thr
     assert metrics["freq_error_ratio"] < 0.05            # locked on the breathing rate
     assert metrics["features_lost_frames"] == 0
     assert metrics["joint_limit_violations"] == 0 and metrics["velocity_limit_violations"] == 0
+
+
+def test_the_lead_is_identified_from_the_excitation_not_believed(runs):
+    """Seed 0 believes the 80 ms compute delay 120 ms and the 20 ms drives 18 ms (calibration.py);
+    0.8 s of random binary rates on pitch and yaw before the liver moves give the loop as it is:
+    the delay to the control period, the lag within 5%, the encoders' positions fitted over 95%."""
+    metrics, sim = runs["predictive"]
+    assert sim.believed_delay_s == pytest.approx(0.12) and sim.believed_lag_s != pytest.approx(0.02, rel=0.05)
+    assert metrics["loop_delay_s"] == pytest.approx(0.08, abs=1e-9)
+    assert metrics["loop_lag_s"] == pytest.approx(0.02, rel=0.05) and metrics["loop_fit_percent"] > 95
+    assert sim.lead_s == pytest.approx(metrics["loop_delay_s"] + metrics["loop_lag_s"])
+
+
+def test_an_excitation_too_short_to_identify_from_is_a_one_line_error():
+    message = load_error("breathing_laparoscope", "controller.excitation_s=0.2")
+    assert "controller.excitation_s" in message and "10 control periods" in message
 
 
 def test_prediction_beats_feedback_alone_with_the_same_gain(runs):

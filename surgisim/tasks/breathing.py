@@ -8,8 +8,12 @@ model's at the start, J = L(s*, Z_hat) J_c(q0) (pixels per joint rad: the point 
 matrix with the believed intrinsics and the depth estimate, the camera Jacobian of the believed
 holder model at the start encoders), estimated once; the disturbance it learns from is the
 measured pixel minus J (q - q0), never the organ's motion. Its lead (from a command to the
-joints' response) is what the controller believes of its own loop: the compute delay plus the
-drives' time constant, each as calibrated ([calibration], calibration.py).
+joints' response) is the compute delay plus the drives' time constant, identified first: for
+controller.excitation_s from the start, before the organ moves, pitch and yaw follow a random
+binary excitation (identification/excitation.py) and the loop is fitted to the commands and the
+encoders (identification/drives.py; seed 003 identifies so before its GPC). Under drives.MIN_FIT,
+or with controller.loop_model = "calibrated" (no excitation), the lead is what the calibration
+believes ([calibration], calibration.py).
 
 Ground truth, for metrics only (after settle_s: the motion's start and ramp plus 3 periods of
 the motion's breathing rate): the mark's true pixel against the goal (residual), its pixel seen from the start pose
@@ -26,9 +30,12 @@ from surgisim import metrics as m
 from surgisim.camera.acquisition import Frame
 from surgisim.checks import check_loop
 from surgisim.control.compensation import CompensationParams, Compensator, JointCompensation
+from surgisim.control.stages import TakeOver
 from surgisim.errors import ScenarioError
 from surgisim.features.point import interaction_pixel
 from surgisim.fields import choice, num, vector
+from surgisim.identification.drives import DriveRecord, loop_model
+from surgisim.identification.excitation import Excitation
 from surgisim.parts import Measurement
 from surgisim.prediction import trust
 from surgisim.prediction.harmonic import HarmonicPredictor
@@ -47,8 +54,10 @@ class CompensationController(Timing):
     "repetitive" (one period back) or "last_sample" (none). breathing_hz and heart_hz are the
     nominal rates the trackers start from and the repetitive predictor's period uses (0: that
     component is not modelled). The Jacobian is the believed model's at the start (calibration.py,
-    with the depth estimate depth_m), towards desired_px; its lead is the believed compute delay
-    plus the believed drives' lag (which also smooths the fed-forward rate)."""
+    with the depth estimate depth_m), towards desired_px; its lead is the compute delay plus the
+    drives' lag (which also smooths the fed-forward rate), identified over excitation_s of a
+    random binary excitation of excitation_rate on pitch and yaw from the start, or believed
+    (loop_model "calibrated")."""
 
     mode: str = choice("predictive", "feedback", "predictive")
     predictor: str = choice("harmonic", "harmonic", "repetitive", "last_sample")
@@ -57,6 +66,9 @@ class CompensationController(Timing):
     heart_hz: float = num(0.0, lo=0.0)
     depth_m: float = num(0.07, lo=0.0, lo_open=True)
     desired_px: tuple = vector([], n=2)                  # empty: the believed principal point
+    loop_model: str = choice("identified", "identified", "calibrated")
+    excitation_s: float = num(0.8, lo=0.0)               # before the motion starts (motion.start_s)
+    excitation_rate: float = num(0.05, lo=0.0, lo_open=True)   # rad/s, pitch and yaw
 
 
 def check_breathing(where: str, s) -> None:
@@ -68,6 +80,10 @@ def check_breathing(where: str, s) -> None:
     if ctl.breathing_hz <= 0 and ctl.heart_hz <= 0:
         raise ScenarioError(f"{where}: controller.breathing_hz: expected a nominal rate > 0 for the predictor "
                             f"(or controller.heart_hz), got {ctl.breathing_hz:g}")
+    if ctl.loop_model == "identified" and ctl.excitation_s * ctl.rate_hz < MIN_EXCITATION_PERIODS:
+        raise ScenarioError(f"{where}: controller.excitation_s: expected at least {MIN_EXCITATION_PERIODS} control "
+                            f"periods ({MIN_EXCITATION_PERIODS / ctl.rate_hz:g} s at {ctl.rate_hz:g} Hz) to identify "
+                            f"the loop from, got {ctl.excitation_s:g} (or controller.loop_model = \"calibrated\")")
     if ctl.breathing_hz > 0 and 0 < ctl.heart_hz <= ctl.breathing_hz:
         raise ScenarioError(f"{where}: controller.heart_hz: expected a rate above controller.breathing_hz "
                             f"({ctl.breathing_hz:g} Hz), got {ctl.heart_hz:g}")
@@ -76,9 +92,12 @@ def check_breathing(where: str, s) -> None:
 #: Physiological-motion rejection (after the settling time settle_s, ground truth).
 METRICS = ("mode", "predictor", "rms_disturbance_px", "rms_residual_px", "residual_ratio", "residual_ratio_whole",
            "residual_offset_px", "rms_disturbance_mm", "rms_residual_mm", "residual_ratio_mm", "prediction_rms_px",
-           "prediction_rms_mm", "freq_error_ratio", "time_unlocked_s", "settle_s") + m.COMMON
+           "prediction_rms_mm", "freq_error_ratio", "time_unlocked_s", "settle_s", "loop_delay_s", "loop_lag_s",
+           "loop_fit_percent") + m.COMMON
 
 INPUTS = [0, 1]   # trocar_pitch, trocar_yaw
+MIN_EXCITATION_PERIODS = 10
+EXCITATION_STREAM = 0xE8C1   # the seed's stream for the excitation's signs
 SETTLE_PERIODS = 3
 
 
@@ -95,26 +114,43 @@ class Breathing(Loop):
         sc = scenario
         self.rP = self.add_target_mark()       # the mark in the organ's rest frame
         self.detector = colour_marker(sc.vision.hue, sc.vision)
-        ctl, c = sc.controller, sc.camera
+        ctl = sc.controller
         calibration = self.believed_intrinsics
         self.desired_px = np.array(ctl.desired_px or (calibration.cx, calibration.cy))
-        self.q_ref = self.plant.q.copy()
+        self.q_ref = self.encoders()                  # the joints as read at the start
         self.wMc_ref = self.plant.camera_pose()      # truth, for the disturbance
         Jc, _ = self.model.jacobians(self.q_ref)
-        J = (interaction_pixel(self.desired_px, ctl.depth_m, calibration) @ Jc)[:, INPUTS]
-        px_per_m = calibration.fx / ctl.depth_m
-        dt = 1.0 / c.rate_hz
-        self.lead_s = self.believed_delay_s + self.believed_lag_s
-        predictors = [make_predictor(ctl.predictor, dt, ctl.breathing_hz, ctl.heart_hz, px_per_m) for _ in range(2)]
-        params = CompensationParams(ctl.mode, ctl.gain, self.lead_s, self.desired_px, 1.0 / ctl.rate_hz,
-                                    round(self.believed_delay_s * ctl.rate_hz), dt, smoothing_s=self.believed_lag_s,
-                                    trust_memory_s=trust.memory_s(ctl.heart_hz, ctl.breathing_hz))
-        self.compensator = Compensator(params, J, self.q_ref[INPUTS], predictors)
-        self.controller = JointCompensation(self.compensator, INPUTS, "mark")
+        self.J = (interaction_pixel(self.desired_px, ctl.depth_m, calibration) @ Jc)[:, INPUTS]
+        self.compensator: Compensator | None = None
+        self.identified = None          # the loop's DriveModel, identified after the excitation
+        if ctl.loop_model == "identified":
+            rng = np.random.default_rng([sc.run.seed, EXCITATION_STREAM])
+            self.drive_record = DriveRecord(Excitation(4, INPUTS, ctl.excitation_rate, rng))
+            self.controller = TakeOver(self.drive_record, lambda t: t >= ctl.excitation_s - 1e-9, self._compensation)
+        else:
+            self.controller = self._compensation(0.0)
         self.measured_px: list = []     # per processed frame: (u, v), nan when lost
         self.true_px: list = []         # per processed frame (truth)
         self.predictions: list = []     # per control step: (time predicted for, d_hat (2,)) in pixels
         self.rates: list = []           # per control step while locked: (t, the tracked breathing rate Hz)
+
+    def _compensation(self, t: float) -> JointCompensation:
+        """The compensator, its lead identified from the excitation's record or believed."""
+        sc, ctl = self.scenario, self.scenario.controller
+        believed = self.believed_delay_s, self.believed_lag_s
+        delay_s, lag_s = believed
+        if ctl.loop_model == "identified":
+            delay_s, lag_s, self.identified = loop_model(self.drive_record, self.control_every * self.dt,
+                                                         sc.robot.encoder_resolution, believed)
+        self.lead_s = delay_s + lag_s
+        dt = 1.0 / sc.camera.rate_hz
+        px_per_m = self.believed_intrinsics.fx / ctl.depth_m
+        predictors = [make_predictor(ctl.predictor, dt, ctl.breathing_hz, ctl.heart_hz, px_per_m) for _ in range(2)]
+        params = CompensationParams(ctl.mode, ctl.gain, self.lead_s, self.desired_px, 1.0 / ctl.rate_hz,
+                                    round(delay_s * ctl.rate_hz), dt, smoothing_s=lag_s,
+                                    trust_memory_s=trust.memory_s(ctl.heart_hz, ctl.breathing_hz))
+        self.compensator = Compensator(params, self.J, self.q_ref[INPUTS], predictors)
+        return JointCompensation(self.compensator, INPUTS, "mark")
 
     def mark_point(self, t: float) -> np.ndarray:
         """The mark's world point at time t (truth)."""
@@ -134,6 +170,8 @@ class Breathing(Loop):
         """The controller's rates; its prediction and tracked rate kept (for the metrics)."""
         out = super().command()
         ctl = self.compensator
+        if ctl is None:
+            return out
         if ctl.last_prediction is not None and ctl.last_prediction[0] == self.t + self.lead_s:
             self.predictions.append(ctl.last_prediction)
         predictor = ctl.predictors[0]
@@ -157,7 +195,10 @@ class Breathing(Loop):
         after = t >= settle
         out = {"mode": ctl.mode, "predictor": ctl.predictor, "settle_s": settle,
                "features_lost_frames": int(np.isnan(np.array(self.measured_px)[:, 0]).sum()),
-               "time_unlocked_s": self.compensator.unlocked_s}
+               "time_unlocked_s": self.compensator.unlocked_s if self.compensator is not None else 0.0}
+        if self.identified is not None:
+            out.update(loop_delay_s=self.identified.delay_s, loop_lag_s=self.identified.time_constant_s,
+                       loop_fit_percent=self.identified.fit_percent)
         if not after.any():
             return out
         K = self.intrinsics

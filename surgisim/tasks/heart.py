@@ -37,7 +37,7 @@ from surgisim.control.compensation import CompensationParams, Compensator, TipCo
 from surgisim.control.stages import TakeOver
 from surgisim.errors import ScenarioError
 from surgisim.fields import choice, num, vector
-from surgisim.identification.drives import DriveRecord, identify
+from surgisim.identification.drives import DriveRecord, loop_model
 from surgisim.prediction import trust
 from surgisim.prediction.harmonic import HarmonicPredictor, OscillatorBank
 from surgisim.prediction.make import make_predictor
@@ -97,7 +97,6 @@ STEP_WINDOW_BEATS = 2
 # The one-beat residual rises and falls with the breathing's phase and from beat to beat: the
 # windows after the step meet phases and beats the pre-step range did not (docs/tasks/heart.md).
 RECOVERY_MARGIN = 1.25
-MIN_DRIVE_FIT = 90.0     # percent: an identified loop model that fits worse is not used
 RATE_BEATS = 2           # the true heart rate for freq_error_ratio: over the last two (nominal) beats
 DRIVEN = [0, 1, 2]       # trocar_pitch, trocar_yaw, insertion (the roll is held)
 
@@ -196,15 +195,13 @@ class HeartTracking(Krupa):
 
     def _loop_model(self) -> tuple[float, float]:
         """(compute delay, drives' time constant), s, for the lead: identified from the stages'
-        record (self.identified), or the calibration's beliefs (tracking.loop_model, MIN_DRIVE_FIT)."""
-        if self.scenario.tracking.loop_model == "identified":
-            period = self.control_every * self.dt
-            # an axis is identified where its commands moved it a count per period at least
-            self.identified = identify(self.drive_record.commands, self.drive_record.encoders, period,
-                                       min_rate=np.array(self.scenario.instrument.encoder_resolution) / period)
-        if self.identified is None or self.identified.fit_percent < MIN_DRIVE_FIT:
-            return self.believed_delay_s, self.believed_lag_s
-        return self.identified.delay_s, self.identified.time_constant_s
+        record (self.identified), or the calibration's beliefs (tracking.loop_model, drives.MIN_FIT)."""
+        believed = self.believed_delay_s, self.believed_lag_s
+        if self.scenario.tracking.loop_model != "identified":
+            return believed
+        delay_s, lag_s, self.identified = loop_model(self.drive_record, self.control_every * self.dt,
+                                                     self.scenario.instrument.encoder_resolution, believed)
+        return delay_s, lag_s
 
     def ready(self, t: float) -> bool:
         """The take-over: from tracking.start_s, once positioned, with a sample of the target."""

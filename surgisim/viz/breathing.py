@@ -37,7 +37,7 @@ class BreathingRecorder(SceneRecording):
         rec.log(f"{IMAGE}/mark", rr.Points2D([blob.uv] if blob else [], radii=3, colors=[255, 60, 0], labels="mark"))
         self.organ_pose(t, sim.organ.pose(t))
         ctl = sim.compensator
-        if not np.isnan(ctl.d_last[0]):
+        if ctl is not None and not np.isnan(ctl.d_last[0]):
             rec.log("plots/disturbance/estimated", rr.Scalars(float(ctl.d_last[0])))
         rec.log("plots/disturbance/true", rr.Scalars(float(sim.true_disturbance_px(t)[0])))
         true_px = frame.truth["mark_px"]
