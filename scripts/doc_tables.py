@@ -48,6 +48,8 @@ MEANINGS = {
         "rate_hz": ("Hz", "frame rate"),
         "latency_s": ("s", "from exposure to delivery to vision"),
         "noise_std": ("grey levels", "Gaussian noise per pixel"),
+        "exposure_s": ("s", "the sensor's integration time from each camera step (0: an instant); the blinking lights' on time per blink"),
+        "blur_samples": ("", "renders averaged over the exposure, at the middles of its equal parts: motion blur (1: one render, none)"),
         "renderer": ("", "tiny: PyBullet's TinyRenderer; gl: OpenGL over EGL, the same image (docs/reference.md); "
                          "auto: gl where an EGL context can be made, else tiny (said on stderr; "
                          "$SURGISIM_RENDERER=tiny or gl forces it)"),
@@ -170,7 +172,6 @@ MEANINGS = {
     "Lights": {
         "period_scale": ("camera periods", "length of a blink period (1: in step with the frames)"),
         "phase_s": ("s", "the schedule's offset from the first exposure"),
-        "exposure_s": ("s", "each exposure's length, and each light's on time per blink"),
         "spot_radius_m": ("m", "laser spot radius"),
         "led_radius_m": ("m", "LED marker radius"),
     },

@@ -39,13 +39,13 @@ STUDIES = {
     "laparoscope_centering": ("settling_time_s", ("focal_error", "principal_point_error_px", *HOLDER,
                                                   "delay_error_periods", "lag_error"), range(3)),
     "breathing_laparoscope": ("residual_ratio", ("focal_error", "principal_point_error_px", *HOLDER,
-                                                 "delay_error_periods", "lag_error"), range(3)),
+                                                 "delay_error_periods", "lag_error", "timestamp_jitter_s"), range(3)),
     "berry_navigation": ("centre_error_max_px", ("focal_error", "principal_point_error_px"), range(5)),
     "endoscope_breathing": ("residual_ratio", ("backlash_error",), range(5)),
     "krupa_retrieval": ("depth_error_mm", ("led_error_m", "trocar_error_m", "trocar_error_deg", "tool_length_error_m"),
                         range(3)),
     "heart_tracking": ("residual_ratio_whole", ("registration_error_m", "registration_error_deg", "focal_error",
-                                                "trocar_error_m", "delay_error_periods"), range(2)),
+                                                "trocar_error_m", "delay_error_periods", "timestamp_jitter_s"), range(2)),
 }
 
 

@@ -43,9 +43,12 @@ def check_loop(where: str, s) -> None:
                             f"{s.camera.width}x{s.camera.height} image, got {list(s.controller.desired_px)}")
     if "laser" in s.sections and s.laser.origin_m == s.laser.aim_m:
         raise ScenarioError(f"{where}: laser.aim_m: expected a point other than laser.origin_m, got {list(s.laser.aim_m)}")
-    if "lights" in s.sections and s.lights.exposure_s >= 1.0 / s.camera.rate_hz:
-        raise ScenarioError(f"{where}: lights.exposure_s: expected less than a camera period "
-                            f"({1.0 / s.camera.rate_hz:g} s), got {s.lights.exposure_s:g}")
+    if s.camera.exposure_s >= 1.0 / s.camera.rate_hz:
+        raise ScenarioError(f"{where}: camera.exposure_s: expected less than a camera period "
+                            f"({1.0 / s.camera.rate_hz:g} s), got {s.camera.exposure_s:g}")
+    if "lights" in s.sections and s.camera.exposure_s <= 0:
+        raise ScenarioError(f"{where}: camera.exposure_s: expected a time > 0 (the blinking lights are on for one "
+                            f"exposure), got {s.camera.exposure_s:g}")
     if s.run.duration_s <= s.camera.latency_s:
         raise ScenarioError(f"{where}: run.duration_s: expected more than camera.latency_s ({s.camera.latency_s:g} s) "
                             f"so that a frame reaches vision, got {s.run.duration_s:g}")

@@ -11,7 +11,10 @@ still) and the observers (recorders and metrics). The loop owns time. Every phys
   2. commands whose compute delay has elapsed reach the plant;
   3. on camera steps the task prepares the exposure (lights, truth) and a frame is exposed
      (rendered from the camera's pose in PyBullet, the encoders latched) and queued with its
-     acquisition latency (camera/acquisition.py);
+     acquisition latency (camera/acquisition.py). With camera.blur_samples > 1 the frame is the
+     mean of that many renders spread over camera.exposure_s from the step (motion blur: the
+     organ posed for each render's time, the plant as it will be then under the command it has,
+     plant.ahead; the task's lights as prepared at the exposure's start);
   4. frames whose latency has elapsed reach the perception, whose result is the controller's
      measurement;
   5. on control steps the controller's command is queued for the compute delay (seed 004,
@@ -147,11 +150,10 @@ class Loop:
     From the [camera] table: the intrinsics, the GL projection, the lighting (the light sits at
     the camera, the scope's tip), the frame rate, latency and noise; from [controller]: the control
     rate and compute delay (the camera's rate and none where the table has no timing keys).
-    exposure_s: how long each exposure lasts (0: an instant), for lights that blink. A task sets
-    self.plant, and self.organ (with self.organ_body) when its world has a phantom.
+    A task sets self.plant, and self.organ (with self.organ_body) when its world has a phantom.
     """
 
-    def __init__(self, scenario: Scenario, dt: float, recorder=None, exposure_s: float = 0.0):
+    def __init__(self, scenario: Scenario, dt: float, recorder=None):
         sc = self.scenario = scenario
         c = sc.camera
         self.dt = dt
@@ -172,7 +174,7 @@ class Loop:
                                        self.errors.timestamp_jitter_s,
                                        np.random.default_rng([sc.run.seed, calibration.STAMP_STREAM]))
         self.camera_every = steps(1.0 / c.rate_hz, dt)
-        self.exposure_s = exposure_s
+        self.exposure_s = c.exposure_s            # the sensor's integration time (lights that blink, blur)
         ctl = sc.sections.get("controller")
         self.control_every = steps(1.0 / getattr(ctl, "rate_hz", c.rate_hz), dt)
         self.compute_delay = steps(getattr(ctl, "compute_delay_s", 0.0), dt)
@@ -353,7 +355,28 @@ class Loop:
         self.lights_on = self.faults is None or self.faults.lights_on(self.t)
         truth = self.prepare_exposure(wMc)
         truth["wMc"] = wMc
-        self.acquisition.expose(self.n, self.t, self.render(wMc), self.encoders(), truth)
+        image = self.render(wMc) if self.scenario.camera.blur_samples == 1 else self._blurred()
+        self.acquisition.expose(self.n, self.t, image, self.encoders(), truth)
+
+    def blur_offsets(self) -> np.ndarray:
+        """The times (s, from the exposure's start) of the renders a blurred frame averages
+        (blur_samples > 1): the middles of blur_samples equal parts of the exposure."""
+        k = self.scenario.camera.blur_samples
+        return (np.arange(k) + 0.5) / k * self.exposure_s
+
+    def _blurred(self) -> np.ndarray:
+        """The mean of the renders at blur_offsets (RGB uint8, rounded), the world restored after."""
+        moving = self.organ is not None and self.organ.motion is not None
+        total = None
+        for s in self.blur_offsets():
+            if moving:
+                self.organ.update(self.organ_body, self.t + s)
+            with self.plant.ahead(s):
+                image = self.render(self.camera_pose()).astype(np.float32)
+            total = image if total is None else total + image
+        if moving:
+            self.organ.update(self.organ_body, self.t)
+        return np.rint(total / len(self.blur_offsets())).astype(np.uint8)
 
     def _deliver(self, frame: Frame) -> None:
         self.history.frame_t.append(frame.t)

@@ -58,6 +58,10 @@ class Camera:
     rate_hz: float = num(50.0, lo=0.0, lo_open=True)
     latency_s: float = num(0.02, lo=0.0)
     noise_std: float = num(2.0, lo=0.0)  # grey levels, Gaussian, per pixel
+    # the sensor integrates the scene from each camera step for exposure_s (0: an instant), as the
+    # mean of blur_samples renders spread over it (1: one render at its start, no motion blur)
+    exposure_s: float = num(0.0, lo=0.0)
+    blur_samples: int = integer(1, lo=1, hi=64)
     renderer: str = choice("auto", "auto", "gl", "tiny")  # world/scene.py; auto: gl where EGL works
 
 

@@ -13,6 +13,7 @@ bending plane, bending) lies beyond the URDF's joint limits (kinematics/joints.p
 zero while the stop holds. The motors have no rate limit (ideal servos, a setpoint is reached
 within its step), so there is no velocity limit to count.
 """
+import contextlib
 import math
 
 import numpy as np
@@ -67,6 +68,11 @@ class CableEndoscope:
 
     def camera_pose(self) -> np.ndarray:
         return self.model.tool_pose(self.controls())
+
+    @contextlib.contextmanager
+    def ahead(self, s: float):
+        """The endoscope as it will be s seconds on: as it is (nothing moves between setpoints)."""
+        yield
 
     def command(self, motors: np.ndarray | None) -> None:
         if motors is not None:

@@ -1,6 +1,8 @@
 """A free-flying camera as a plant: its twist [v; w] (camera frame, m/s and rad/s) in, its
 odometry out (the commanded translation integrated along its own x and y axes, m, as a robot
 knows its own motion). Each physics step moves wMc <- wMc exp(v_c dt) (Pinocchio's exp6)."""
+import contextlib
+
 import numpy as np
 import pinocchio as pin
 
@@ -17,6 +19,16 @@ class FreeCamera:
 
     def camera_pose(self) -> np.ndarray:
         return self.wMc
+
+    @contextlib.contextmanager
+    def ahead(self, s: float):
+        """The camera as it will be s seconds on at the twist it has (a blurred frame's renders)."""
+        now = self.wMc
+        self.wMc = now @ pin.exp6(pin.Motion(self.twist * self.drive_speed * s)).homogeneous
+        try:
+            yield
+        finally:
+            self.wMc = now
 
     def command(self, twist: np.ndarray | None) -> None:
         self.twist = np.zeros(6) if twist is None else twist

@@ -16,6 +16,8 @@ joint moved faster than its velocity limit (velocity_limit_violations: the rate 
 kinematics/joints.py. The drives and the clamp keep both at zero; a step that broke a limit counts
 once, however many joints broke it.
 """
+import contextlib
+
 import numpy as np
 
 from surgisim.fields import resolve
@@ -78,6 +80,18 @@ class FulcrumPlant:
     def camera_pose(self) -> np.ndarray:
         """The tool frame's pose as PyBullet has it (the camera, eye-in-hand)."""
         return self.link_pose(self.tool_frame)
+
+    @contextlib.contextmanager
+    def ahead(self, s: float):
+        """PyBullet's robot posed as the joints will be s seconds on (s within a physics step or a
+        few) under the command the drives have now, within the position limits; posed back after
+        (a blurred frame's renders: runner.Loop)."""
+        _, mean = respond(self.qdot, self.qdot_cmd, s, self.time_constant, self.accel_limit)
+        self.scene.set_joints(self.robot, np.clip(self.q + self.drive_speed * mean * s, self.holder.lower, self.holder.upper))
+        try:
+            yield
+        finally:
+            self.scene.set_joints(self.robot, self.q)
 
     def command(self, qdot: np.ndarray | None) -> None:
         self.qdot_cmd = np.zeros(4) if qdot is None else saturate(qdot, self.velocity_limit)

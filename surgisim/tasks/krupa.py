@@ -33,16 +33,15 @@ from surgisim.world.lights import LaserPointer, Marker, cast_lasers, on_fraction
 class Lights:
     """Blink schedule of the instrument's lasers and LEDs against the camera's frames.
 
-    Lasers fire during even blink periods, LEDs during odd ones, each for exposure_s at the start
-    of its period; a blink period lasts period_scale camera periods and starts phase_s after the
-    first exposure (1, 0: in step with the frames, lasers lighting exactly the even exposures and
-    LEDs the odd ones). Each exposure lasts exposure_s; a light on for part of it shows at that
-    fraction of its brightness.
+    Lasers fire during even blink periods, LEDs during odd ones, each for the camera's exposure
+    time (camera.exposure_s) at the start of its period; a blink period lasts period_scale camera
+    periods and starts phase_s after the first exposure (1, 0: in step with the frames, lasers
+    lighting exactly the even exposures and LEDs the odd ones). A light on for part of an exposure
+    shows at that fraction of its brightness.
     """
 
     period_scale: float = num(1.0, lo=0.0, lo_open=True)
     phase_s: float = num(0.0)
-    exposure_s: float = num(0.004, lo=0.0, lo_open=True)
     spot_radius_m: float = num(0.001, lo=0.0, lo_open=True)
     led_radius_m: float = num(0.0035, lo=0.0, lo_open=True)   # each LED, a ball on the shaft's axis
 
@@ -170,7 +169,7 @@ class Krupa(Loop):
     """The instrument on its holder, a fixed camera, blink detection and the stage machine."""
 
     def __init__(self, scenario, recorder=None):
-        super().__init__(scenario, scenario.run.physics_dt_s, recorder, scenario.lights.exposure_s)
+        super().__init__(scenario, scenario.run.physics_dt_s, recorder)
         self.load_holder_world("instrument", "tip", "instrument.urdf", camera_on_tool=False)
         sc = scenario
         missing = [name for name in FIBRES + LEDS if name not in self.plant.links]
