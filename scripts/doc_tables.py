@@ -50,6 +50,8 @@ MEANINGS = {
         "noise_std": ("grey levels", "Gaussian noise per pixel"),
         "exposure_s": ("s", "the sensor's integration time from each camera step (0: an instant); the blinking lights' on time per blink"),
         "blur_samples": ("", "renders averaged over the exposure, at the middles of its equal parts: motion blur (1: one render, none)"),
+        "readout_s": ("s", "a rolling shutter: row r's exposure starts readout_s r / height after the top row's (0: a global shutter)"),
+        "readout_bands": ("", "the rolling shutter's bands of rows, each rendered at its middle row's time (at most the image's height)"),
         "renderer": ("", "tiny: PyBullet's TinyRenderer; gl: OpenGL over EGL, the same image (docs/reference.md); "
                          "auto: gl where an EGL context can be made, else tiny (said on stderr; "
                          "$SURGISIM_RENDERER=tiny or gl forces it)"),

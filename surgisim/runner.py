@@ -12,9 +12,11 @@ still) and the observers (recorders and metrics). The loop owns time. Every phys
   3. on camera steps the task prepares the exposure (lights, truth) and a frame is exposed
      (rendered from the camera's pose in PyBullet, the encoders latched) and queued with its
      acquisition latency (camera/acquisition.py). With camera.blur_samples > 1 the frame is the
-     mean of that many renders spread over camera.exposure_s from the step (motion blur: the
-     organ posed for each render's time, the plant as it will be then under the command it has,
-     plant.ahead; the task's lights as prepared at the exposure's start);
+     mean of that many renders spread over camera.exposure_s from the step (motion blur), and
+     with camera.readout_s > 0 its rows are exposed one after another over that time (a rolling
+     shutter, in camera.readout_bands bands of rows, each rendered at its middle row's time):
+     for each render the organ is posed for its time and the plant as it will be then under the
+     command it has (plant.ahead); the task's lights stay as prepared at the exposure's start;
   4. frames whose latency has elapsed reach the perception, whose result is the controller's
      measurement;
   5. on control steps the controller's command is queued for the compute delay (seed 004,
@@ -355,28 +357,41 @@ class Loop:
         self.lights_on = self.faults is None or self.faults.lights_on(self.t)
         truth = self.prepare_exposure(wMc)
         truth["wMc"] = wMc
-        image = self.render(wMc) if self.scenario.camera.blur_samples == 1 else self._blurred()
+        c = self.scenario.camera
+        image = self.render(wMc) if c.blur_samples == 1 and c.readout_s == 0 else self._exposed_over_time()
         self.acquisition.expose(self.n, self.t, image, self.encoders(), truth)
 
     def blur_offsets(self) -> np.ndarray:
-        """The times (s, from the exposure's start) of the renders a blurred frame averages
-        (blur_samples > 1): the middles of blur_samples equal parts of the exposure."""
+        """The times (s, from a row's exposure start) of the renders a frame averages: the middles
+        of blur_samples equal parts of the exposure; 0 alone without blur (blur_samples 1)."""
         k = self.scenario.camera.blur_samples
-        return (np.arange(k) + 0.5) / k * self.exposure_s
+        return (np.arange(k) + 0.5) / k * self.exposure_s if k > 1 else np.zeros(1)
 
-    def _blurred(self) -> np.ndarray:
-        """The mean of the renders at blur_offsets (RGB uint8, rounded), the world restored after."""
+    def row_delays(self) -> list[tuple[np.ndarray, float]]:
+        """(rows, delay s) of each band of rows a rolling shutter exposes in turn: row r starts
+        readout_s r / height after the frame's first (top) row, a band at its middle row's delay;
+        one band of every row at 0 for a global shutter (readout_s 0)."""
+        c = self.scenario.camera
+        bands = np.array_split(np.arange(c.height), min(c.readout_bands, c.height) if c.readout_s > 0 else 1)
+        return [(rows, c.readout_s * (rows[0] + rows[-1]) / 2 / c.height) for rows in bands]
+
+    def _exposed_over_time(self) -> np.ndarray:
+        """The frame integrated over its exposure (blur) and its rows' readout (rolling shutter),
+        RGB uint8, rounded; the world restored after."""
+        c = self.scenario.camera
         moving = self.organ is not None and self.organ.motion is not None
-        total = None
-        for s in self.blur_offsets():
-            if moving:
-                self.organ.update(self.organ_body, self.t + s)
-            with self.plant.ahead(s):
-                image = self.render(self.camera_pose()).astype(np.float32)
-            total = image if total is None else total + image
+        image = np.empty((c.height, c.width, 3), np.float32)
+        for rows, delay in self.row_delays():
+            total = np.zeros((len(rows), c.width, 3), np.float32)
+            for s in delay + self.blur_offsets():
+                if moving:
+                    self.organ.update(self.organ_body, self.t + s)
+                with self.plant.ahead(s):
+                    total += self.render(self.camera_pose())[rows]
+            image[rows] = total / len(self.blur_offsets())
         if moving:
             self.organ.update(self.organ_body, self.t)
-        return np.rint(total / len(self.blur_offsets())).astype(np.uint8)
+        return np.rint(image).astype(np.uint8)
 
     def _deliver(self, frame: Frame) -> None:
         self.history.frame_t.append(frame.t)

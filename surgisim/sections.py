@@ -59,9 +59,13 @@ class Camera:
     latency_s: float = num(0.02, lo=0.0)
     noise_std: float = num(2.0, lo=0.0)  # grey levels, Gaussian, per pixel
     # the sensor integrates the scene from each camera step for exposure_s (0: an instant), as the
-    # mean of blur_samples renders spread over it (1: one render at its start, no motion blur)
+    # mean of blur_samples renders spread over it (1: one render at its start, no motion blur);
+    # a rolling shutter starts each row's exposure readout_s r / height after the top row's
+    # (0: a global shutter), rendered in readout_bands bands of rows
     exposure_s: float = num(0.0, lo=0.0)
     blur_samples: int = integer(1, lo=1, hi=64)
+    readout_s: float = num(0.0, lo=0.0)
+    readout_bands: int = integer(16, lo=1, hi=4096)
     renderer: str = choice("auto", "auto", "gl", "tiny")  # world/scene.py; auto: gl where EGL works
 
 

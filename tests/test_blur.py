@@ -61,3 +61,35 @@ def test_a_blurred_spot_is_found_at_its_mean_position_over_the_exposure(make_sim
     assert len(to_mean) >= 8
     assert max(to_mean) < 0.25 and np.median(to_mean) < 0.1, to_mean
     assert min(instant) > 3.5, instant
+
+
+def test_a_rolling_shutter_finds_the_spot_where_its_row_was_read(make_sim):
+    """The camera swept at 0.8 rad/s in yaw, an instant exposure, the rows read out over 10 ms
+    top to bottom (48 bands of 5 rows): the spot is detected within 0.25 px of its projection at
+    the time its row was read (the row from the projection itself, once refined; 0.17 at worst,
+    measured), 3.3-4.2 px from where a global shutter saw it at the frame's start (rows 143-181,
+    6-7.5 ms after the top row)."""
+    rates = np.array([0.0, 0.8, 0.0, 0.0])
+    sim = make_sim("laparoscope_centering", "camera.noise_std=0", "robot.encoder_noise_counts=0", "run.duration_s=0.3",
+                   "camera.readout_s=0.01", "camera.readout_bands=48")
+    sim.controller = ConstantRates(rates)
+    spots = Spots()
+    sim.attach(spots)
+    sim.run()
+    height = sim.scenario.camera.height
+
+    def seen(q, delay):
+        return sim.project_truth(sim.plant.holder.tool_pose(q + rates * delay), sim.laser.spot.point)
+
+    to_row, to_start = [], []
+    for q, spot in spots.rows[1:]:
+        if spot is None:
+            continue
+        start = seen(q, 0.0)
+        at_row = seen(q, 0.01 * start[1] / height)
+        at_row = seen(q, 0.01 * at_row[1] / height)
+        to_row.append(np.linalg.norm(spot - at_row))
+        to_start.append(np.linalg.norm(spot - start))
+    assert len(to_row) >= 8
+    assert max(to_row) < 0.25, to_row
+    assert min(to_start) > 2.5, to_start
