@@ -133,6 +133,7 @@ def main(argv=None) -> int:
         print(f"sensitivity: unknown scenario {unknown[0]!r}: expected one of {', '.join(STUDIES)}", file=sys.stderr)
         return 2
     DOCS.mkdir(parents=True, exist_ok=True)
+    code = commit()                 # before the pages are written: the code the runs ran
     for scenario in args.scenarios:
         metric, keys, seeds = STUDIES[scenario]
         try:
@@ -146,7 +147,7 @@ def main(argv=None) -> int:
         runs = sum(len(rows) for _, rows in results.values())
         command = f"python scripts/sensitivity.py {scenario}" + (f" --seeds {args.seeds}" if args.seeds else "")
         measured = (f"<!-- robustness: sensitivity -->\n`{command}` on {datetime.date.today().isoformat()}, "
-                    f"{machine()}, code {commit()}: {runs} runs. Each cell: the median of `{metric}` over the "
+                    f"{machine()}, code {code}: {runs} runs. Each cell: the median of `{metric}` over the "
                     f"seeds with that error alone at that size (x its default; the sizes in the first column), "
                     f"and the runs whose [expect] held.\n\n{table(scenario, metric, results)}<!-- end sensitivity -->")
         page.write_text(replace_block(text, "sensitivity", measured))
