@@ -37,6 +37,7 @@ def test_the_lead_is_identified_from_the_excitation_not_believed(runs):
     assert sim.believed_delay_s == pytest.approx(0.12) and sim.believed_lag_s != pytest.approx(0.02, rel=0.05)
     assert metrics["loop_delay_s"] == pytest.approx(0.08, abs=1e-9)
     assert metrics["loop_lag_s"] == pytest.approx(0.02, rel=0.05) and metrics["loop_fit_percent"] > 95
+    assert metrics["loop_validation_percent"] > 95     # the last third, predicted by a fit to the rest
     assert sim.lead_s == pytest.approx(metrics["loop_delay_s"] + metrics["loop_lag_s"])
 
 

@@ -41,6 +41,7 @@ def test_the_heart_rate_is_locked_and_the_tip_follows_the_heart(predictive):
     # the scenario's 2 ms compute delay and 4 ms drives
     assert predictive["loop_delay_s"] == pytest.approx(0.002, abs=1e-9)
     assert predictive["loop_lag_s"] == pytest.approx(0.004, rel=0.05) and predictive["loop_fit_percent"] > 95
+    assert predictive["loop_validation_percent"] > 90  # the last third, predicted by a fit to the rest
     # within the scenario's fast drives (velocity_limit above the URDF's) and the joints' limits
     assert predictive["joint_limit_violations"] == 0 and predictive["velocity_limit_violations"] == 0
 

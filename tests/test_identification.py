@@ -53,6 +53,15 @@ def test_quantised_encoders_leave_the_lag_unbiased():
     assert model.fit_percent > 99
 
 
+def test_the_model_predicts_fresh_data():
+    """Fitted to the first two thirds of a record, the model's output over the last third,
+    simulated from its commands alone, fits the encoders there (the validation): 99.6% for the
+    drive it models, read to a count; 60% for a compute delay beyond its reach (8 periods)."""
+    u = steps(750, 2, seed=3)
+    assert identify(u, drive(u, 1, 0.004, resolution=2 * np.pi / 2**19), PERIOD).validation_percent > 99
+    assert identify(u, drive(u, 8, 0.004), PERIOD).validation_percent < 90
+
+
 def test_a_loop_the_model_cannot_hold_reads_as_a_poor_fit():
     """A compute delay of 8 periods, beyond the model's max_delay of 4: the fit says so (78% here,
     where the heart task trusts 90% and more), and the lag absorbs what it can."""

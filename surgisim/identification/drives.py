@@ -21,13 +21,17 @@ squared error over the excited axes. Each axis gets its own a; tau is their medi
 percentage is on the encoders' positions, the model's output simulated from the commands alone
 (q_hat_k = q_0 + T sum v_hat), as system identification reports it (Ljung, "System
 Identification", the NRMSE fit): 100 (1 - |q - q_hat| / |q - mean(q)|); on the rates, every
-count of the encoders would read as misfit of an exact model.
+count of the encoders would read as misfit of an exact model. The model is fitted to the whole
+record; its validation on fresh data is a second fit to the record's first two thirds, its
+output simulated over the last third (from the commands, the positions from the encoders at the
+split) and scored the same way on it (Ljung's cross-validation).
 """
 from dataclasses import dataclass
 
 import numpy as np
 
 MIN_FIT = 90.0             # percent: an identified model that fits worse is not used (loop_model)
+HELD_OUT = 1 / 3           # the record's last share, left out of the validation's fit
 GOLDEN = (np.sqrt(5.0) - 1.0) / 2.0
 SEARCH_STEPS = 40          # golden-section steps on a in [0, A_MAX]: |bracket| 0.618^40 ~ 4e-9
 A_MAX = 0.999              # tau up to ~1000 control periods
@@ -36,12 +40,15 @@ A_MAX = 0.999              # tau up to ~1000 control periods
 @dataclass(frozen=True)
 class DriveModel:
     """The identified loop: compute delay (s), the drives' time constant (s), the fit (percent,
-    on the encoders' positions, the worst excited axis) and the axes it rests on."""
+    on the encoders' positions, the worst excited axis), the axes it rests on, and the fit on
+    fresh data (the validation, percent, the worst axis; None when the record is too short to
+    hold a third out)."""
 
     delay_s: float
     time_constant_s: float
     fit_percent: float
     axes: tuple
+    validation_percent: float | None = None
 
 
 class DriveRecord:
@@ -96,6 +103,40 @@ def _best_a(v: np.ndarray, u_d: np.ndarray, u_d1: np.ndarray) -> np.ndarray:
     return (lo + hi) / 2
 
 
+def _fit(v: np.ndarray, u: np.ndarray, max_delay: int) -> tuple[int, np.ndarray, np.ndarray]:
+    """(d, a, b) of least squared error over the rates v (n - 1, axes) from the commands u (n, axes)."""
+    best = None
+    for d in range(1, max_delay + 2):
+        u_d, u_d1 = _delayed(u, d)
+        a = _best_a(v, u_d[:len(v)], u_d1[:len(v)])
+        errors, _ = _error(v, u_d[:len(v)], u_d1[:len(v)], a)
+        if best is None or errors.sum() < best[0]:
+            best = (float(errors.sum()), d, a)
+    _, d, a = best
+    u_d, u_d1 = _delayed(u, d)
+    s = _lagged(_input(u_d[:len(v)], u_d1[:len(v)], a), a)
+    return d, a, (v * s).sum(axis=0) / np.maximum((s * s).sum(axis=0), 1e-300)
+
+
+def _delayed(u: np.ndarray, d: int) -> tuple[np.ndarray, np.ndarray]:
+    """(u_{k-d}, u_{k-d-1}) for k = 1..n-1 (zeros before the record)."""
+    u_d = np.vstack([np.zeros((d - 1, u.shape[1])), u[:len(u) - d]])
+    return u_d, np.vstack([np.zeros((1, u.shape[1])), u_d[:-1]])
+
+
+def _output(u: np.ndarray, d: int, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """v_hat (n - 1, axes): the model's rates simulated from the commands alone."""
+    u_d, u_d1 = _delayed(u, d)
+    return b * _lagged(_input(u_d, u_d1, a), a)
+
+
+def _position_fit(q: np.ndarray, v_hat: np.ndarray, period_s: float) -> np.ndarray:
+    """Per axis, the NRMSE fit (percent) of the positions q (m, axes) by q[0] + T sum(v_hat)."""
+    q_hat = q[0] + period_s * np.vstack([np.zeros(q.shape[1]), np.cumsum(v_hat, axis=0)])
+    spread = np.linalg.norm(q - q.mean(axis=0), axis=0)
+    return 100 * (1 - np.linalg.norm(q - q_hat, axis=0) / np.maximum(spread, 1e-300))
+
+
 def identify(commands, encoders, period_s: float, max_delay: int = 4, min_rate=1e-6) -> DriveModel | None:
     """The loop's DriveModel from the commands (n, joints) issued at each control step and the
     encoders (n, joints) read at the same steps, on the axes whose commands spread over more than
@@ -104,22 +145,17 @@ def identify(commands, encoders, period_s: float, max_delay: int = 4, min_rate=1
     axes = [j for j in range(u.shape[1]) if np.ptp(u[:, j]) > np.broadcast_to(min_rate, u.shape[1])[j]]
     if not axes or len(u) < max_delay + 3:
         return None
-    v = np.diff(q[:, axes], axis=0) / period_s              # v[k - 1] = v_k, k = 1..n-1
-    best = None
-    for d in range(1, max_delay + 2):
-        u_d = np.vstack([np.zeros((d - 1, len(axes))), u[:len(u) - d, axes]])   # u_{k-d}, k = 1..n-1
-        u_d1 = np.vstack([np.zeros((1, len(axes))), u_d[:-1]])                  # u_{k-d-1}
-        a = _best_a(v, u_d, u_d1)
-        errors, v_hat = _error(v, u_d, u_d1, a)
-        if best is None or errors.sum() < best[0]:
-            best = (float(errors.sum()), d, a, v_hat)
-    _, d, a, v_hat = best
-    q_axes = q[:, axes]
-    q_hat = q_axes[0] + period_s * np.vstack([np.zeros(len(axes)), np.cumsum(v_hat, axis=0)])
-    spread = np.linalg.norm(q_axes - q_axes.mean(axis=0), axis=0)
-    fit = 100 * (1 - np.linalg.norm(q_axes - q_hat, axis=0) / np.maximum(spread, 1e-300))
+    u, q = u[:, axes], q[:, axes]
+    v = np.diff(q, axis=0) / period_s              # v[k - 1] = v_k, k = 1..n-1
+    d, a, b = _fit(v, u, max_delay)
+    fit = _position_fit(q, _output(u, d, a, b), period_s)
+    split = len(u) - int(len(u) * HELD_OUT)
+    validation = None
+    if len(u) - split >= 3 and split >= max_delay + 3:
+        d_v, a_v, b_v = _fit(v[:split - 1], u, max_delay)
+        validation = float(_position_fit(q[split - 1:], _output(u, d_v, a_v, b_v)[split - 1:], period_s).min())
     tau = float(np.median(-period_s / np.log(np.clip(a, 1e-12, A_MAX))))
-    return DriveModel((d - 1) * period_s, tau, float(fit.min()), tuple(axes))
+    return DriveModel((d - 1) * period_s, tau, float(fit.min()), tuple(axes), validation)
 
 
 def loop_model(record: DriveRecord, period_s: float, resolution, believed: tuple[float, float]):

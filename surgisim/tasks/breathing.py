@@ -93,7 +93,7 @@ def check_breathing(where: str, s) -> None:
 METRICS = ("mode", "predictor", "rms_disturbance_px", "rms_residual_px", "residual_ratio", "residual_ratio_whole",
            "residual_offset_px", "rms_disturbance_mm", "rms_residual_mm", "residual_ratio_mm", "prediction_rms_px",
            "prediction_rms_mm", "freq_error_ratio", "time_unlocked_s", "settle_s", "loop_delay_s", "loop_lag_s",
-           "loop_fit_percent") + m.COMMON
+           "loop_fit_percent", "loop_validation_percent") + m.COMMON
 
 INPUTS = [0, 1]   # trocar_pitch, trocar_yaw
 MIN_EXCITATION_PERIODS = 10
@@ -198,7 +198,8 @@ class Breathing(Loop):
                "time_unlocked_s": self.compensator.unlocked_s if self.compensator is not None else 0.0}
         if self.identified is not None:
             out.update(loop_delay_s=self.identified.delay_s, loop_lag_s=self.identified.time_constant_s,
-                       loop_fit_percent=self.identified.fit_percent)
+                       loop_fit_percent=self.identified.fit_percent,
+                       loop_validation_percent=self.identified.validation_percent)
         if not after.any():
             return out
         K = self.intrinsics

@@ -89,7 +89,7 @@ def check_heart(where: str, s) -> None:
 METRICS = ("mode", "predictor", "rms_disturbance_mm", "rms_residual_mm", "residual_ratio", "residual_ratio_whole",
            "residual_offset_mm", "prediction_rms_mm", "freq_error_ratio", "time_unlocked_s", "step_residual_ratio",
            "recovery_time_s", "recovery_beats", "spot_to_target_rms_mm", "mark_lost_frames", "settle_s",
-           "final_stage", "loop_delay_s", "loop_lag_s", "loop_fit_percent",
+           "final_stage", "loop_delay_s", "loop_lag_s", "loop_fit_percent", "loop_validation_percent",
            *(k for k in krupa.METRICS if k != "final_stage"))  # then Krupa's, the common ones last
 
 SETTLE_BREATHS = 2       # breathing periods after the motion's ramp before the metrics count
@@ -250,7 +250,8 @@ class HeartTracking(Krupa):
         out["time_unlocked_s"] = self.compensator.unlocked_s
         if self.identified is not None:
             out.update(loop_delay_s=self.identified.delay_s, loop_lag_s=self.identified.time_constant_s,
-                       loop_fit_percent=self.identified.fit_percent)
+                       loop_fit_percent=self.identified.fit_percent,
+                       loop_validation_percent=self.identified.validation_percent)
         t = np.array([r["t"] for r in self.track])
         target = np.array([r["target"] for r in self.track])
         tip = np.array([r["tip"] for r in self.track])
