@@ -44,9 +44,9 @@ def check_loop(where: str, s) -> None:
     if "laser" in s.sections and s.laser.origin_m == s.laser.aim_m:
         raise ScenarioError(f"{where}: laser.aim_m: expected a point other than laser.origin_m, got {list(s.laser.aim_m)}")
     if s.camera.exposure_s + s.camera.readout_s >= 1.0 / s.camera.rate_hz:
-        raise ScenarioError(f"{where}: camera.exposure_s: expected the exposure and camera.readout_s "
-                            f"({s.camera.readout_s:g} s) within a camera period ({1.0 / s.camera.rate_hz:g} s), "
-                            f"got {s.camera.exposure_s:g}")
+        raise ScenarioError(f"{where}: camera.exposure_s + camera.readout_s: expected less than a camera period "
+                            f"({1.0 / s.camera.rate_hz:g} s) together, got {s.camera.exposure_s:g} + "
+                            f"{s.camera.readout_s:g} s")
     if "lights" in s.sections and s.camera.exposure_s <= 0:
         raise ScenarioError(f"{where}: camera.exposure_s: expected a time > 0 (the blinking lights are on for one "
                             f"exposure), got {s.camera.exposure_s:g}")

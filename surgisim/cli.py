@@ -194,7 +194,8 @@ def cmd_run(args) -> int:
     settle = TASKS[sc.task].settle_s
     if settle is not None and sc.run.duration_s <= settle(sc):
         print(f"note: the run ends at {sc.run.duration_s:g} s, before the task's settled metrics start "
-              f"({settle(sc):g} s): those (residual_ratio, rms_residual_*) will be '-'", file=sys.stderr)
+              f"({settle(sc):g} s): those metrics will be '-' and [expect] criteria on them read FAIL",
+              file=sys.stderr)
     failure = None
     try:
         with _blamed(sc.source, pairs), StopRequests() as stop:

@@ -16,7 +16,9 @@ from surgisim.tasks.breathing import settle_s
 
 
 def one_line_error(capsys) -> str:
-    err = capsys.readouterr().err.strip().splitlines()
+    """The run's one error line; the renderer's line, printed once a process when the first scene
+    is built (world/gl_renderer.py), aside: whether it shows depends on the tests run before."""
+    err = [line for line in capsys.readouterr().err.strip().splitlines() if not line.startswith("surgisim: renderer ")]
     assert len(err) == 1 and err[0].startswith("surgisim: error: "), err
     return err[0][len("surgisim: error: "):]
 
