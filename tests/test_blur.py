@@ -32,7 +32,7 @@ def test_a_blurred_spot_is_found_at_its_mean_position_over_the_exposure(make_sim
     """The centering camera swept at 0.8 rad/s (ideal drives, the spot crossing the image at about
     560 px/s) with a 15 ms exposure: the true spot's projection from the true holder's camera at
     each of the 16 renders' times (the joints latched at the exposure plus the rates times the
-    offset, the encoders exact here), averaged, is the exposure's mean position, 3.9-4.7 px from
+    offset, the encoders exact here), averaged, is the exposure's mean position, 4.0-4.7 px from
     where the exposure began. Blurred, the spot is detected within 0.25 px of that mean (0.19 at
     worst, measured; the detector finds a still spot within 0.24 px of its projection), and the
     median within 0.1 px; one render at the exposure's start is detected beside the start, 3.5 px
