@@ -380,15 +380,15 @@ class Loop:
         RGB uint8, rounded; the world restored after."""
         c = self.scenario.camera
         moving = self.organ is not None and self.organ.motion is not None
-        image = np.empty((c.height, c.width, 3), np.float32)
+        offsets = self.blur_offsets()
+        image = np.zeros((c.height, c.width, 3), np.float32)
         for rows, delay in self.row_delays():
-            total = np.zeros((len(rows), c.width, 3), np.float32)
-            for s in delay + self.blur_offsets():
+            for s in delay + offsets:
                 if moving:
                     self.organ.update(self.organ_body, self.t + s)
                 with self.plant.ahead(s):
-                    total += self.render(self.camera_pose())[rows]
-            image[rows] = total / len(self.blur_offsets())
+                    image[rows] += self.render(self.camera_pose())[rows]
+        image /= len(offsets)
         if moving:
             self.organ.update(self.organ_body, self.t)
         return np.rint(image).astype(np.uint8)

@@ -33,7 +33,7 @@ class Acquisition:
     """Noise, then a delivery queue ordered by exposure time."""
 
     def __init__(self, latency_steps: int, noise_std: float, rng: np.random.Generator,
-                 timestamp_jitter_s: float = 0.0, stamp_rng: np.random.Generator | None = None):
+                 timestamp_jitter_s: float, stamp_rng: np.random.Generator):
         self.latency_steps = latency_steps
         self.noise_std = noise_std
         self.rng = rng

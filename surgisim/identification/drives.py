@@ -79,18 +79,16 @@ def _lagged(u: np.ndarray, a: np.ndarray) -> np.ndarray:
 
 def _input(u_d: np.ndarray, u_d1: np.ndarray, a: np.ndarray) -> np.ndarray:
     """(1 - c) u_{k-d} + (c - a) u_{k-d-1} per axis (column), c = tau (1 - a) / T = (a - 1) / ln a."""
-    log_a = np.log(np.clip(a, 1e-300, None))
-    c = np.where(a > 0, (a - 1) / np.where(a > 0, log_a, -1.0), 0.0)
+    c = (a - 1) / np.log(np.maximum(a, 1e-300))     # the golden section never tries a = 0 itself
     return (1 - c) * u_d + (c - a) * u_d1
 
 
 def _error(v: np.ndarray, u_d: np.ndarray, u_d1: np.ndarray, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Per axis (column), the squared error of the output-error model with its a and the best b;
-    and v_hat."""
+    and that b."""
     s = _lagged(_input(u_d, u_d1, a), a)
     b = (v * s).sum(axis=0) / np.maximum((s * s).sum(axis=0), 1e-300)
-    v_hat = b * s
-    return ((v - v_hat) ** 2).sum(axis=0), v_hat
+    return ((v - b * s) ** 2).sum(axis=0), b
 
 
 def _best_a(v: np.ndarray, u_d: np.ndarray, u_d1: np.ndarray) -> np.ndarray:
@@ -109,13 +107,10 @@ def _fit(v: np.ndarray, u: np.ndarray, max_delay: int) -> tuple[int, np.ndarray,
     for d in range(1, max_delay + 2):
         u_d, u_d1 = _delayed(u, d)
         a = _best_a(v, u_d[:len(v)], u_d1[:len(v)])
-        errors, _ = _error(v, u_d[:len(v)], u_d1[:len(v)], a)
+        errors, b = _error(v, u_d[:len(v)], u_d1[:len(v)], a)
         if best is None or errors.sum() < best[0]:
-            best = (float(errors.sum()), d, a)
-    _, d, a = best
-    u_d, u_d1 = _delayed(u, d)
-    s = _lagged(_input(u_d[:len(v)], u_d1[:len(v)], a), a)
-    return d, a, (v * s).sum(axis=0) / np.maximum((s * s).sum(axis=0), 1e-300)
+            best = (float(errors.sum()), d, a, b)
+    return best[1:]
 
 
 def _delayed(u: np.ndarray, d: int) -> tuple[np.ndarray, np.ndarray]:
@@ -156,6 +151,14 @@ def identify(commands, encoders, period_s: float, max_delay: int = 4, min_rate=1
         validation = float(_position_fit(q[split - 1:], _output(u, d_v, a_v, b_v)[split - 1:], period_s).min())
     tau = float(np.median(-period_s / np.log(np.clip(a, 1e-12, A_MAX))))
     return DriveModel((d - 1) * period_s, tau, float(fit.min()), tuple(axes), validation)
+
+
+def metrics(model: DriveModel | None) -> dict:
+    """A task's loop_* metrics of the identified model (none without one)."""
+    if model is None:
+        return {}
+    return {"loop_delay_s": model.delay_s, "loop_lag_s": model.time_constant_s,
+            "loop_fit_percent": model.fit_percent, "loop_validation_percent": model.validation_percent}
 
 
 def loop_model(record: DriveRecord, period_s: float, resolution, believed: tuple[float, float]):

@@ -87,7 +87,7 @@ class FulcrumPlant:
         few) under the command the drives have now, within the position limits; posed back after
         (a blurred frame's renders: runner.Loop)."""
         _, mean = respond(self.qdot, self.qdot_cmd, s, self.time_constant, self.accel_limit)
-        self.scene.set_joints(self.robot, np.clip(self.q + self.drive_speed * mean * s, self.holder.lower, self.holder.upper))
+        self.scene.set_joints(self.robot, integrate(self.q, self.drive_speed * mean, s, self.holder.lower, self.holder.upper)[0])
         try:
             yield
         finally:

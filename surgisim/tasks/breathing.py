@@ -34,7 +34,7 @@ from surgisim.control.stages import TakeOver
 from surgisim.errors import ScenarioError
 from surgisim.features.point import interaction_pixel
 from surgisim.fields import choice, num, vector
-from surgisim.identification.drives import DriveRecord, loop_model
+from surgisim.identification.drives import DriveRecord, loop_model, metrics as loop_metrics
 from surgisim.identification.excitation import Excitation
 from surgisim.parts import Measurement
 from surgisim.prediction import trust
@@ -196,10 +196,7 @@ class Breathing(Loop):
         out = {"mode": ctl.mode, "predictor": ctl.predictor, "settle_s": settle,
                "features_lost_frames": int(np.isnan(np.array(self.measured_px)[:, 0]).sum()),
                "time_unlocked_s": self.compensator.unlocked_s if self.compensator is not None else 0.0}
-        if self.identified is not None:
-            out.update(loop_delay_s=self.identified.delay_s, loop_lag_s=self.identified.time_constant_s,
-                       loop_fit_percent=self.identified.fit_percent,
-                       loop_validation_percent=self.identified.validation_percent)
+        out.update(loop_metrics(self.identified))
         if not after.any():
             return out
         K = self.intrinsics

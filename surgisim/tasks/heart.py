@@ -37,7 +37,7 @@ from surgisim.control.compensation import CompensationParams, Compensator, TipCo
 from surgisim.control.stages import TakeOver
 from surgisim.errors import ScenarioError
 from surgisim.fields import choice, num, vector
-from surgisim.identification.drives import DriveRecord, loop_model
+from surgisim.identification.drives import DriveRecord, loop_model, metrics as loop_metrics
 from surgisim.prediction import trust
 from surgisim.prediction.harmonic import HarmonicPredictor, OscillatorBank
 from surgisim.prediction.make import make_predictor
@@ -248,10 +248,7 @@ class HeartTracking(Krupa):
         if not self.track:
             return out
         out["time_unlocked_s"] = self.compensator.unlocked_s
-        if self.identified is not None:
-            out.update(loop_delay_s=self.identified.delay_s, loop_lag_s=self.identified.time_constant_s,
-                       loop_fit_percent=self.identified.fit_percent,
-                       loop_validation_percent=self.identified.validation_percent)
+        out.update(loop_metrics(self.identified))
         t = np.array([r["t"] for r in self.track])
         target = np.array([r["target"] for r in self.track])
         tip = np.array([r["tip"] for r in self.track])
