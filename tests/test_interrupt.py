@@ -22,10 +22,12 @@ SURGISIM = [sys.executable, "-m", "surgisim.cli"]
 HANG_S = 900          # a guard only: these runs take seconds
 
 
-def _sim_times(path) -> list[float]:
-    """Every sim_time (s) logged in a recording."""
+def _sim_times(path, entity: str | None = None) -> list[float]:
+    """Every sim_time (s) logged in a recording (on one entity path, if given)."""
     times = []
     for chunk in rc.RrdReader(str(path)).stream().to_chunks():
+        if entity is not None and chunk.entity_path != entity:
+            continue
         batch = chunk.to_record_batch()
         if "sim_time" in batch.schema.names:
             times += [t.total_seconds() for t in batch.column("sim_time").to_pylist() if t is not None]
@@ -81,11 +83,16 @@ def test_a_killed_run_keeps_all_but_its_last_second_of_recording(tmp_path):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")       # a killed file has no footer: read by scanning it
         last = max(_sim_times(record))
+        joints_last = max(_sim_times(record, "/plots/joints/q"))
         rows = entity_rows(record)
     # Without the flush every second the file held only its static rows (last 0 s); with it, all
     # but the last second of wall time: at least half of what the progress bar had shown.
     assert last >= 0.5 * 60.0 * shown, (last, 60.0 * shown)
-    assert rows["/plots/joints/q"] >= 50 * (last - 0.1)      # every control step's row up to there
+    # every control step's row up to the joints' last one written (the kill can come while a flush
+    # writes, the joints' chunk after the images' of later times: the file's last time over all
+    # entities is not the joints')
+    assert joints_last >= 0.5 * 60.0 * shown, (joints_last, 60.0 * shown)
+    assert rows["/plots/joints/q"] >= 50 * (joints_last - 0.1)
 
 
 BOOM = '''
