@@ -184,6 +184,7 @@ MEANINGS = {
         "max_elongation": ("", "longest over shortest axis of a blob kept"),
         "max_motion_px": ("px", "how far a feature may move between frames k-2 and k"),
         "collinear_tol_px": ("px", "how far an LED may lie from the line of the three"),
+        "carry_s": ("s", "how long a laser group with one spot hidden is completed from the last group (vision/blink.py; 0: never)"),
     },
     "KrupaStages": {
         "gain": ("1/s", "spot-centre servo gain k"),

@@ -238,3 +238,33 @@ def test_the_true_jw_leaves_the_simulated_robot_where_it_is(krupa_run, monkeypat
     assert not moved and np.all(np.isfinite(J)) and np.abs(np.linalg.det(J)) > 0
     for (o_model, d_model), (o_bullet, d_bullet) in zip(sim._fibre_rays(sim.plant.q), sim._fibre_rays()):
         assert np.linalg.norm(o_model - o_bullet) < 1e-9 and np.linalg.norm(d_model - d_bullet) < 1e-9
+
+
+def test_a_hidden_spot_is_carried_from_the_last_group_for_carry_frames_only():
+    """Four spots turning and drifting (0.6 px and 0.4 degrees a frame); one stops showing
+    (hidden) from frame 10. With carry_frames 3 its place is completed for three laser frames,
+    within 0.3 px of where it is drawn meanwhile, then the group is lost, until the spot has shown in two
+    laser frames again (the blink filter's test) and the group is found whole."""
+    import cv2
+
+    detector = BlinkDetector(BlinkParams(**{**PARAMS.__dict__, "carry_frames": 3}))
+    spots = np.array([(100.0, 100.0), (130.0, 92.0), (148.0, 121.0), (114.0, 133.0)])
+    centre = spots.mean(axis=0)
+    rng = np.random.default_rng(1)
+    statuses, errors = [], []
+    for k in range(30):
+        a = np.radians(0.4 * k)
+        rot = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
+        now = (spots - centre) @ rot.T + centre + 0.6 * k
+        img = np.clip(rng.normal(90, 3, (240, 320, 3)), 0, 255).astype(np.uint8)
+        if k % 2 == 0:
+            for i, (u, v) in enumerate(now):
+                if not (i == 2 and 10 <= k < 20):
+                    cv2.circle(img, (round(u * 16), round(v * 16)), 48, (230, 230, 230), -1, cv2.LINE_AA, shift=4)
+        det = detector.detect(img, "laser" if k % 2 == 0 else "led")
+        if k % 2 == 0 and k >= 4:
+            statuses.append(det.status.split(":")[0])
+            if det.status.startswith("carried"):
+                errors.append(np.linalg.norm(det.features - now[2], axis=1).min())
+    assert statuses == ["found"] * 3 + ["carried"] * 3 + ["lost"] * 3 + ["found"] * 4, statuses
+    assert max(errors) < 0.3, errors

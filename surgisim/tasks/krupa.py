@@ -56,6 +56,7 @@ class BlinkVision:
     max_elongation: float = num(2.0, lo=1.0)
     max_motion_px: int = integer(6, lo=0)
     collinear_tol_px: float = num(1.0, lo=0.0, lo_open=True)
+    carry_s: float = num(0.2, lo=0.0)       # a laser group with one spot hidden is completed this long (s)
 
 
 @dataclass(frozen=True)
@@ -184,7 +185,8 @@ class Krupa(Loop):
         self.leds = [Marker(self.scene, "ball", (sc.lights.led_radius_m,), LED_RGBA) for _ in LEDS]
         v = sc.vision
         self.detector = BlinkDetector(BlinkParams(v.diff_threshold, v.min_area_px, v.max_area_px, v.max_elongation,
-                                                  v.max_motion_px, v.collinear_tol_px))
+                                                  v.max_motion_px, v.collinear_tol_px,
+                                                  round(v.carry_s * sc.camera.rate_hz / 2)))
         ctl = sc.controller
         self.desired_px = np.array(ctl.desired_px or (self.intrinsics.cx, self.intrinsics.cy))
         self.stages = KrupaController(KrupaParams(

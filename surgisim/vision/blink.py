@@ -10,8 +10,16 @@ cut by the image border) and whose
 neighbourhood (max_motion_px, for moving features) was on at k-2: only a light toggling in step
 with the frames does both, so static highlights, bright tissue and lights flashing at another
 frequency are rejected. A group is found only whole: 4 spots, or 3 collinear markers; anything
-else is reported lost rather than guessed. Pixels: origin at the top-left pixel's centre.
+else is reported lost rather than guessed, with one exception: a laser group with one spot
+missing (hidden behind the shaft, as seen from a fixed camera) is completed from the last group,
+for at most carry_frames laser frames in a row. The three spots found are matched to three of the
+last four (each within max_motion_px of its own; the assignment of least total distance), the
+affine map that takes those three to where they are now (exact from three points) moves the
+fourth, and the status says "carried". Over a few frames the image of the beams' planar pattern
+changes by a near-affine map (the perspective's share is second order in the motion). Pixels:
+origin at the top-left pixel's centre.
 """
+from itertools import permutations
 from collections import deque
 from dataclasses import dataclass
 
@@ -31,6 +39,7 @@ class BlinkParams:
     max_elongation: float
     max_motion_px: int
     collinear_tol_px: float
+    carry_frames: int = 0       # laser frames in a row a 3-spot group may be completed (module docstring)
 
 
 @dataclass(frozen=True)
@@ -57,6 +66,8 @@ class BlinkDetector:
     def __init__(self, params: BlinkParams):
         self.params = params
         self._previous: deque = deque(maxlen=2)
+        self._spots: np.ndarray | None = None   # the last laser group, found or completed
+        self._carried = 0                        # laser frames completed in a row
 
     def detect(self, rgb: np.ndarray, group: str) -> BlinkDetection:
         p = self.params
@@ -77,12 +88,45 @@ class BlinkDetector:
             in_step = window.size > 0 and window.max() > p.diff_threshold
             (accepted if shaped and in_step else rejected).append(b)
         n = GROUP_SIZE[group]
+        points = np.array([b.uv for b in accepted]).reshape(-1, 2)
+        if group == "laser":
+            return self._laser(points, tuple(rejected), tuple(accepted))
         if len(accepted) != n:
             return BlinkDetection(group, None, tuple(rejected + accepted), f"lost: {len(accepted)} of {n} {group} blobs")
-        points = np.array([b.uv for b in accepted])
-        if group == "led":
-            ordered = _collinear(points, p.collinear_tol_px)
-            if ordered is None:
-                return BlinkDetection(group, None, tuple(rejected + accepted), "lost: markers not collinear")
-            points = ordered
-        return BlinkDetection(group, points, tuple(rejected), "found")
+        ordered = _collinear(points, p.collinear_tol_px)
+        if ordered is None:
+            return BlinkDetection(group, None, tuple(rejected + accepted), "lost: markers not collinear")
+        return BlinkDetection(group, ordered, tuple(rejected), "found")
+
+    def _laser(self, points: np.ndarray, rejected: tuple, accepted: tuple) -> BlinkDetection:
+        """The laser group: four spots found, or three completed from the last group."""
+        last, self._spots = self._spots, None
+        if len(points) == 4:
+            self._spots, self._carried = points, 0
+            return BlinkDetection("laser", points, rejected, "found")
+        if len(points) == 3 and last is not None and self._carried < self.params.carry_frames:
+            completed = complete(last, points, self.params.max_motion_px)
+            if completed is not None:
+                self._spots, self._carried = completed, self._carried + 1
+                return BlinkDetection("laser", completed, rejected, "carried: 3 of 4 laser blobs")
+        return BlinkDetection("laser", None, rejected + accepted, f"lost: {len(points)} of 4 laser blobs")
+
+
+def complete(last: np.ndarray, found: np.ndarray, max_motion_px: float) -> np.ndarray | None:
+    """The four spots: found (3, 2) px matched to three of last (4, 2), the fourth moved by the
+    affine map that takes those three to found (module docstring); None when no assignment keeps
+    every spot within max_motion_px of its own or the three are (nearly) collinear."""
+    best, best_cost = None, np.inf
+    for order in permutations(range(4), 3):
+        moves = np.linalg.norm(found - last[list(order)], axis=1)
+        if moves.max() <= max_motion_px and moves.sum() < best_cost:
+            best, best_cost = order, moves.sum()
+    if best is None:
+        return None
+    before = np.column_stack([last[list(best)], np.ones(3)])
+    spread = np.linalg.norm(np.diff(last[list(best)], axis=0), axis=1).max()
+    if abs(np.linalg.det(before)) < 1e-3 * spread**2:
+        return None
+    affine = np.linalg.solve(before, found)                    # (3, 2): [u v 1] @ affine
+    missing = ({0, 1, 2, 3} - set(best)).pop()
+    return np.vstack([found, np.append(last[missing], 1.0) @ affine])
