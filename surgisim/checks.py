@@ -56,6 +56,11 @@ def check_loop(where: str, s) -> None:
     if s.controller.compute_delay_s >= s.run.duration_s:
         raise ScenarioError(f"{where}: controller.compute_delay_s: expected less than run.duration_s "
                             f"({s.run.duration_s:g} s) so that a command acts, got {s.controller.compute_delay_s:g}")
+    for holder in ("robot", "instrument"):
+        h = s.sections.get(holder)
+        if h is not None and h.drive == "velocity_loop" and h.time_constant_s <= 0:
+            raise ScenarioError(f"{where}: {holder}.time_constant_s: expected a number > 0 with {holder}.drive = "
+                                f"\"velocity_loop\" (its velocity loop's gain is 1 / time_constant_s), got 0")
     if getattr(s.vision, "max_area_px", 1) < getattr(s.vision, "min_area_px", 0):   # the perception's keys
         raise ScenarioError(f"{where}: vision.max_area_px: expected an integer >= vision.min_area_px "
                             f"({s.vision.min_area_px}), got {s.vision.max_area_px}")

@@ -19,6 +19,15 @@ class Holder:
     trocar_rpy_deg: tuple = vector([180.0, 0.0, 0.0], n=3)
     q0: tuple = vector([0.0, 0.0, 0.07, 0.0], n=4)  # trocar_pitch rad, trocar_yaw rad, insertion m, roll rad
     time_constant_s: float = num(0.0, lo=0.0)      # the drives' velocity response (0: ideal)
+    # the drives' model: "lag" (first order, time_constant_s) or "velocity_loop": each axis behind
+    # computed torque, a PI velocity loop of gain 1 / time_constant_s and integral time
+    # integral_time_s (0: P alone), the true inertia inertia_ratio times the modelled one, viscous
+    # (1/s) and Coulomb (units/s^2) friction over the inertia (kinematics/axes.py)
+    drive: str = choice("lag", "lag", "velocity_loop")
+    integral_time_s: float = num(0.0, lo=0.0)
+    inertia_ratio: float = num(1.0, lo=0.0, lo_open=True)
+    viscous_friction: float = num(0.0, lo=0.0)
+    coulomb_friction: float = num(0.0, lo=0.0)
     accel_limit: tuple = vector([], n=4, lo=0.0)   # per joint, rad/s^2 or m/s^2; empty: unlimited
     velocity_limit: tuple = vector([], n=4, lo=1e-9)  # per joint, rad/s or m/s; empty: the URDF's
     # per joint, rad or m: the encoders read the joints rounded to this (0: exact); by default a

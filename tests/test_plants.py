@@ -30,11 +30,14 @@ ENDOSCOPE_DT = 0.02             # endoscope_breathing's physics step, s
 #: derandomized: the same examples every run (deadline off: the machine is shared, no timed tests)
 PROPERTY = settings(max_examples=100, deadline=None, derandomize=True, database=None)
 
-# the holder's drives: ideal; a lag of 20 ms; slow drives (lag, acceleration and lowered velocity limits)
+# the holder's drives: ideal; a lag of 20 ms; slow drives (lag, acceleration and lowered velocity limits);
+# axes behind computed torque, a P velocity loop, the inertia 1.5x the model's, viscous and Coulomb friction
 # (the encoders' reading noise off: test_holder_encoders_read_to_a_count_with_their_noise has it)
 DRIVES = {"ideal": {"encoder_noise_counts": 0.0}, "lagged": {"time_constant_s": 0.02, "encoder_noise_counts": 0.0},
           "slow": {"time_constant_s": 0.005, "accel_limit": (4.0, 4.0, 0.2, 8.0), "velocity_limit": (0.5, 0.5, 0.02, 1.0),
-                   "encoder_noise_counts": 0.0}}
+                   "encoder_noise_counts": 0.0},
+          "torque": {"drive": "velocity_loop", "time_constant_s": 0.01, "inertia_ratio": 1.5, "viscous_friction": 10.0,
+                     "coulomb_friction": 0.5, "accel_limit": (40.0, 40.0, 2.0, 80.0), "encoder_noise_counts": 0.0}}
 # the transmission: the scenario's (backlash 0.05 rad), and with a dead zone and compliant cables
 TRANSMISSIONS = {"scenario": {}, "dead zone, compliance": {"dead_zone_rad": 0.02, "compliance": 0.3}}
 
@@ -105,12 +108,14 @@ def test_holder_stays_within_its_limits_and_holds_as_its_drives(plants, start, s
                 free = (q_next > lower) & (q_next < upper)
                 assert np.all(new_rate * rate >= 0.0) and np.all(np.abs(new_rate) <= np.abs(rate) * (1 + 1e-9) + 1e-12)
                 assert np.all(moved * rate >= 0.0)  # nor does the joint move back
-                assert np.all(np.abs(new_rate - rate)[free] <= (plant.accel_limit * DT * (1 + 1e-9) + 1e-12)[free])
-                if plant.time_constant == 0 and np.all(np.isinf(plant.accel_limit)):
+                lag = plant.drive                   # (friction stops the velocity loop's axes sooner: no bound)
+                if isinstance(lag, fulcrum.Lag) and lag.time_constant == 0 and np.all(np.isinf(lag.accel_limit)):
                     np.testing.assert_array_equal(moved, 0.0)      # an ideal drive stops within the step
-                elif np.all(np.isinf(plant.accel_limit)):          # a lag: no faster than exp(-dt / tau)
-                    decay = np.exp(-DT / plant.time_constant)
+                elif isinstance(lag, fulcrum.Lag) and np.all(np.isinf(lag.accel_limit)):   # no faster than exp(-dt / tau)
+                    decay = np.exp(-DT / lag.time_constant)
                     assert np.all(np.abs(new_rate[free]) >= np.abs(rate[free]) * decay * (1 - 1e-9) - 1e-12)
+                elif isinstance(lag, fulcrum.Lag):
+                    assert np.all(np.abs(new_rate - rate)[free] <= (lag.accel_limit * DT * (1 + 1e-9) + 1e-12)[free])
             q, rate = q_next, new_rate
     assert (plant.joint_limit_violations, plant.velocity_limit_violations) == counts
 

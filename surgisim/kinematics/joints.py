@@ -58,6 +58,17 @@ def respond(qdot: np.ndarray, qdot_cmd: np.ndarray, dt: float, time_constant: fl
     return end, np.where(ramp, (qdot + end) / 2, mean)
 
 
+class Lag:
+    """respond()'s first-order lag as a drive (plants/fulcrum.py), beside axes.VelocityLoop: it
+    keeps no state of its own."""
+
+    def __init__(self, time_constant: float, accel_limit: np.ndarray):
+        self.time_constant, self.accel_limit = time_constant, accel_limit
+
+    def respond(self, qdot: np.ndarray, qdot_cmd: np.ndarray, dt: float, commit: bool = True):
+        return respond(qdot, qdot_cmd, dt, self.time_constant, self.accel_limit)
+
+
 def quantised(q: np.ndarray, resolution: np.ndarray) -> np.ndarray:
     """Joint positions as encoders of this resolution (per joint, rad or m; 0: exact) read them:
     rounded to the nearest count."""

@@ -2,7 +2,8 @@
 
 A command (joint rates, rad/s and m/s) is clipped to the velocity limits when it reaches the
 drives; over each physics step the drives respond (a first-order lag and an acceleration limit,
-ideal by default; kinematics/joints.py), the joints move by the drives' mean rate over the
+ideal by default, kinematics/joints.py; or each axis behind computed torque with its velocity
+loop, inertia error and friction, kinematics/axes.py), the joints move by the drives' mean rate over the
 step (the lag's exact solution: the same motion whatever the physics step) within their position
 limits and PyBullet's robot is posed; the fulcrum error is measured on PyBullet's shaft link (truth). The
 encoders are read once a physics step: the joints plus a Gaussian reading noise of
@@ -21,7 +22,8 @@ import contextlib
 import numpy as np
 
 from surgisim.fields import resolve
-from surgisim.kinematics.joints import beyond_position, beyond_rate, integrate, quantised, respond, saturate
+from surgisim.kinematics.axes import AxisModel, VelocityLoop
+from surgisim.kinematics.joints import Lag, beyond_position, beyond_rate, integrate, quantised, saturate
 from surgisim.kinematics.rcm import SHAFT_LINK, FulcrumHolder, fulcrum_error
 from surgisim.linalg import homogeneous, rpy_matrix
 from surgisim.errors import ScenarioError, loading
@@ -48,11 +50,15 @@ class FulcrumPlant:
             self.holder = FulcrumHolder(urdf, tool_frame, self.wMt)
         self.tool_frame = tool_frame
         self.shaft_link = self.links[SHAFT_LINK]
-        self.time_constant = cfg.time_constant_s
         self.encoder_resolution = np.array(cfg.encoder_resolution)
         self.encoder_noise = cfg.encoder_noise_counts
         self.rng = np.random.default_rng([seed, ENCODER_STREAM])
-        self.accel_limit = np.array(cfg.accel_limit) if cfg.accel_limit else np.full(4, np.inf)
+        accel_limit = np.array(cfg.accel_limit) if cfg.accel_limit else np.full(4, np.inf)
+        if cfg.drive == "velocity_loop":     # time_constant_s > 0 (checks.check_loop)
+            self.drive = VelocityLoop(AxisModel(1.0 / cfg.time_constant_s, cfg.integral_time_s, cfg.inertia_ratio,
+                                                cfg.viscous_friction, cfg.coulomb_friction, accel_limit), 4)
+        else:
+            self.drive = Lag(cfg.time_constant_s, accel_limit)
         self.velocity_limit = np.array(cfg.velocity_limit) if cfg.velocity_limit else self.holder.velocity_limit
         q0 = np.array(cfg.q0)
         if np.any(q0 < self.holder.lower) or np.any(q0 > self.holder.upper):
@@ -86,7 +92,7 @@ class FulcrumPlant:
         """PyBullet's robot posed as the joints will be s seconds on (s within a physics step or a
         few) under the command the drives have now, within the position limits; posed back after
         (a blurred frame's renders: runner.Loop)."""
-        _, mean = respond(self.qdot, self.qdot_cmd, s, self.time_constant, self.accel_limit)
+        _, mean = self.drive.respond(self.qdot, self.qdot_cmd, s, commit=False)
         self.scene.set_joints(self.robot, integrate(self.q, self.drive_speed * mean, s, self.holder.lower, self.holder.upper)[0])
         try:
             yield
@@ -97,7 +103,7 @@ class FulcrumPlant:
         self.qdot_cmd = np.zeros(4) if qdot is None else saturate(qdot, self.velocity_limit)
 
     def advance(self, dt: float) -> None:
-        end, mean = respond(self.qdot, self.qdot_cmd, dt, self.time_constant, self.accel_limit)
+        end, mean = self.drive.respond(self.qdot, self.qdot_cmd, dt)
         lower, upper = self.holder.lower, self.holder.upper
         self.q, moved = integrate(self.q, self.drive_speed * mean, dt, lower, upper)
         # the drives' rates at the step's end; a joint stopped at a limit keeps what it moved
