@@ -41,6 +41,28 @@ def test_the_lead_is_identified_from_the_excitation_not_believed(runs):
     assert sim.lead_s == pytest.approx(metrics["loop_delay_s"] + metrics["loop_lag_s"])
 
 
+def test_drives_behind_a_velocity_loop_are_identified_as_second_order(make_sim):
+    """The holder's axes behind computed torque (robot.drive = "velocity_loop", kinematics/axes.py):
+    a PI velocity loop of gain 1 / 20 ms and integral time 50 ms, the true inertia 1.3x the
+    modelled one, viscous friction 5/s, so that H(s)'s mean lag is (r K_p + beta) T_i / (r K_p) -
+    T_i = 6.5 ms. One lag fits the 5 s excitation's record under 90%; the second order
+    (identification/linear.py) fits it, its lead the 80 ms delay plus that mean lag (6.50 ms
+    measured)."""
+    sim = make_sim("breathing_laparoscope", "run.duration_s=5.1", "controller.excitation_s=5", "robot.drive='velocity_loop'",
+                   "robot.integral_time_s=0.05", "robot.inertia_ratio=1.3", "robot.viscous_friction=5")
+    metrics = sim.run()
+    k = 1 / 0.02 / 1.3
+    assert metrics["loop_order"] == 2 and metrics["loop_fit_percent"] > 98
+    assert metrics["loop_delay_s"] == pytest.approx(0.08, abs=1e-9)
+    assert metrics["loop_lag_s"] == pytest.approx((k + 5.0) * 0.05 / k - 0.05, rel=0.05)
+
+
+def test_a_velocity_loop_without_a_gain_is_a_one_line_error():
+    """laparoscope_centering's drives are ideal (time_constant_s 0): no gain for a velocity loop."""
+    message = load_error("laparoscope_centering", "robot.drive='velocity_loop'")
+    assert "robot.time_constant_s" in message and "velocity_loop" in message
+
+
 def test_an_excitation_too_short_to_identify_from_is_a_one_line_error():
     message = load_error("breathing_laparoscope", "controller.excitation_s=0.2")
     assert "controller.excitation_s" in message and "10 control periods" in message

@@ -1,20 +1,24 @@
 """The loop's delay and the drives' lag identified from the commands and the encoders
-(identification/drives.py): a drive simulated as the plants' (kinematics/joints.py respond, a
-first-order lag behind a compute delay), then identified; the heart task's own identification
-is checked in tests/test_heart.py."""
+(identification/drives.py): a drive simulated as the plants' (kinematics/joints.py's first-order
+lag, or kinematics/axes.py's velocity loop behind computed torque) behind a compute delay, then
+identified; the heart task's own identification is checked in tests/test_heart.py."""
 import numpy as np
 import pytest
 
+from surgisim.identification import linear
 from surgisim.identification.drives import identify
-from surgisim.kinematics.joints import respond
+from surgisim.kinematics.axes import AxisModel, VelocityLoop
+from surgisim.kinematics.joints import Lag
 
 PERIOD = 0.002
 
 
-def drive(commands: np.ndarray, delay: int, tau: float, resolution: float = 0.0) -> np.ndarray:
+def drive(commands: np.ndarray, delay: int, tau: float, resolution: float = 0.0, axes=None) -> np.ndarray:
     """Encoders read at each control step of drives commanded so (the loop's order: read, command,
     the command reaches the drive after `delay` periods, the drive advances one period); quantised
-    to `resolution` (0: exact)."""
+    to `resolution` (0: exact). axes: the drives (respond() as joints.Lag's), by default a lag of
+    tau with a 50 units/s^2 acceleration limit."""
+    axes = axes or Lag(tau, np.full(commands.shape[1], 50.0))
     q, qdot, pending = np.zeros(commands.shape[1]), np.zeros(commands.shape[1]), []
     applied, encoders = np.zeros(commands.shape[1]), []
     for k, u in enumerate(commands):
@@ -22,7 +26,7 @@ def drive(commands: np.ndarray, delay: int, tau: float, resolution: float = 0.0)
         pending.append((k + delay, u))
         while pending and pending[0][0] <= k:
             applied = pending.pop(0)[1]
-        qdot, mean = respond(qdot, applied, PERIOD, tau, np.full(len(q), 50.0))
+        qdot, mean = axes.respond(qdot, applied, PERIOD)
         q = q + mean * PERIOD
     return np.array(encoders)
 
@@ -74,3 +78,33 @@ def test_a_loop_the_model_cannot_hold_reads_as_a_poor_fit():
 def test_an_unmoved_loop_gives_no_model():
     u = np.zeros((300, 4))
     assert identify(u, drive(u, 1, 0.004), PERIOD) is None
+
+
+
+COUNT = 2 * np.pi / 2**19     # a 19-bit encoder's count, rad
+VELOCITY_LOOP = AxisModel(250.0, 0.01, 1.3, 20.0, 0.0, np.full(2, np.inf))
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_a_velocity_loops_poles_and_lead_are_identified(seed):
+    """Axes behind computed torque (kinematics/axes.py): a PI velocity loop, K_p 250/s and T_i
+    10 ms, the true inertia 1.3x the modelled one, viscous friction 20/s, behind one period of
+    compute delay, read to a count, excited by a random binary rate. H(s)'s poles are
+    -106 +- 89j /s and its mean lag 1.04 ms (the DC group delay, (r K_p + beta) T_i / (r K_p) - T_i).
+    One lag fits it under 90%; the model of order chosen by MDL (linear.py) is second order,
+    its poles within 4% of the true ones (0.4-1.6% measured) and its lead within 5% of 2 + 1.04
+    ms (0.1-2.8% off), and it predicts fresh data (validation 97.1-98.1%)."""
+    r = 1 / VELOCITY_LOOP.inertia_ratio
+    k = r * VELOCITY_LOOP.gain
+    true = np.sort_complex(np.roots([1.0, k + VELOCITY_LOOP.viscous, k / VELOCITY_LOOP.integral_time_s]))
+    u = np.random.default_rng(seed).choice([-0.05, 0.05], (500, 2))
+    q = drive(u, 1, 0.0, resolution=COUNT, axes=VelocityLoop(VELOCITY_LOOP, 2))
+    assert identify(u, q, PERIOD).fit_percent < 90
+    model = linear.fit(u, q, PERIOD)
+    assert model.order == 2 and model.d == 2
+    for poles in model.poles():
+        assert np.abs(np.sort_complex(poles) - true).max() < 0.04 * np.abs(true).max(), (poles, true)
+    mean_lag = (k + VELOCITY_LOOP.viscous) * VELOCITY_LOOP.integral_time_s / k - VELOCITY_LOOP.integral_time_s
+    np.testing.assert_allclose(model.lead_s(), PERIOD + mean_lag, rtol=0.05)
+    fitted, validation = linear.scores(model, u, q)
+    assert fitted > 98 and validation > 95

@@ -30,7 +30,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-MIN_FIT = 90.0             # percent: an identified model that fits worse is not used (loop_model)
 HELD_OUT = 1 / 3           # the record's last share, left out of the validation's fit
 GOLDEN = (np.sqrt(5.0) - 1.0) / 2.0
 SEARCH_STEPS = 40          # golden-section steps on a in [0, A_MAX]: |bracket| 0.618^40 ~ 4e-9
@@ -39,16 +38,17 @@ A_MAX = 0.999              # tau up to ~1000 control periods
 
 @dataclass(frozen=True)
 class DriveModel:
-    """The identified loop: compute delay (s), the drives' time constant (s), the fit (percent,
-    on the encoders' positions, the worst excited axis), the axes it rests on, and the fit on
-    fresh data (the validation, percent, the worst axis; None when the record is too short to
-    hold a third out)."""
+    """The identified loop: compute delay (s), the drives' time constant (s; of a higher-order
+    model, linear.py, its mean lag), the fit (percent, on the encoders' positions, the worst
+    excited axis), the axes it rests on, the fit on fresh data (the validation, percent, the worst
+    axis; None when the record is too short to hold a third out), and the model's order."""
 
     delay_s: float
     time_constant_s: float
     fit_percent: float
     axes: tuple
     validation_percent: float | None = None
+    order: int = 1
 
 
 class DriveRecord:
@@ -151,22 +151,3 @@ def identify(commands, encoders, period_s: float, max_delay: int = 4, min_rate=1
         validation = float(_position_fit(q[split - 1:], _output(u, d_v, a_v, b_v)[split - 1:], period_s).min())
     tau = float(np.median(-period_s / np.log(np.clip(a, 1e-12, A_MAX))))
     return DriveModel((d - 1) * period_s, tau, float(fit.min()), tuple(axes), validation)
-
-
-def metrics(model: DriveModel | None) -> dict:
-    """A task's loop_* metrics of the identified model (none without one)."""
-    if model is None:
-        return {}
-    return {"loop_delay_s": model.delay_s, "loop_lag_s": model.time_constant_s,
-            "loop_fit_percent": model.fit_percent, "loop_validation_percent": model.validation_percent}
-
-
-def loop_model(record: DriveRecord, period_s: float, resolution, believed: tuple[float, float]):
-    """(compute delay s, drives' time constant s, the DriveModel or None) for a law's lead: as
-    identified from the record on the axes commanded over a count of the encoders (resolution,
-    per joint) per period at least, or the beliefs (delay, time constant) when nothing was so
-    commanded or the fit is under MIN_FIT."""
-    model = identify(record.commands, record.encoders, period_s, min_rate=np.asarray(resolution) / period_s)
-    if model is None or model.fit_percent < MIN_FIT:
-        return (*believed, model)
-    return model.delay_s, model.time_constant_s, model

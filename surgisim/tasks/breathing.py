@@ -11,7 +11,7 @@ measured pixel minus J (q - q0), never the organ's motion. Its lead (from a comm
 joints' response) is the compute delay plus the drives' time constant, identified first: for
 controller.excitation_s from the start, before the organ moves, pitch and yaw follow a random
 binary excitation (identification/excitation.py) and the loop is fitted to the commands and the
-encoders (identification/drives.py; seed 003 identifies so before its GPC). Under drives.MIN_FIT,
+encoders (identification/drives.py; seed 003 identifies so before its GPC). Under loop.MIN_FIT,
 or with controller.loop_model = "calibrated" (no excitation), the lead is what the calibration
 believes ([calibration], calibration.py).
 
@@ -34,7 +34,8 @@ from surgisim.control.stages import TakeOver
 from surgisim.errors import ScenarioError
 from surgisim.features.point import interaction_pixel
 from surgisim.fields import choice, num, vector
-from surgisim.identification.drives import DriveRecord, loop_model, metrics as loop_metrics
+from surgisim.identification.drives import DriveRecord
+from surgisim.identification.loop import loop_model, metrics as loop_metrics
 from surgisim.identification.excitation import Excitation
 from surgisim.parts import Measurement
 from surgisim.prediction import trust
@@ -92,7 +93,7 @@ def check_breathing(where: str, s) -> None:
 #: Physiological-motion rejection (after the settling time settle_s, ground truth).
 METRICS = ("mode", "predictor", "rms_disturbance_px", "rms_residual_px", "residual_ratio", "residual_ratio_whole",
            "residual_offset_px", "rms_disturbance_mm", "rms_residual_mm", "residual_ratio_mm", "prediction_rms_px",
-           "prediction_rms_mm", "freq_error_ratio", "time_unlocked_s", "settle_s", "loop_delay_s", "loop_lag_s",
+           "prediction_rms_mm", "freq_error_ratio", "time_unlocked_s", "settle_s", "loop_delay_s", "loop_lag_s", "loop_order",
            "loop_fit_percent", "loop_validation_percent") + m.COMMON
 
 INPUTS = [0, 1]   # trocar_pitch, trocar_yaw

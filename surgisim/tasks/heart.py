@@ -37,7 +37,8 @@ from surgisim.control.compensation import CompensationParams, Compensator, TipCo
 from surgisim.control.stages import TakeOver
 from surgisim.errors import ScenarioError
 from surgisim.fields import choice, num, vector
-from surgisim.identification.drives import DriveRecord, loop_model, metrics as loop_metrics
+from surgisim.identification.drives import DriveRecord
+from surgisim.identification.loop import loop_model, metrics as loop_metrics
 from surgisim.prediction import trust
 from surgisim.prediction.harmonic import HarmonicPredictor, OscillatorBank
 from surgisim.prediction.make import make_predictor
@@ -89,7 +90,7 @@ def check_heart(where: str, s) -> None:
 METRICS = ("mode", "predictor", "rms_disturbance_mm", "rms_residual_mm", "residual_ratio", "residual_ratio_whole",
            "residual_offset_mm", "prediction_rms_mm", "freq_error_ratio", "time_unlocked_s", "step_residual_ratio",
            "recovery_time_s", "recovery_beats", "spot_to_target_rms_mm", "mark_lost_frames", "settle_s",
-           "final_stage", "loop_delay_s", "loop_lag_s", "loop_fit_percent", "loop_validation_percent",
+           "final_stage", "loop_delay_s", "loop_lag_s", "loop_order", "loop_fit_percent", "loop_validation_percent",
            *(k for k in krupa.METRICS if k != "final_stage"))  # then Krupa's, the common ones last
 
 SETTLE_BREATHS = 2       # breathing periods after the motion's ramp before the metrics count
@@ -195,7 +196,7 @@ class HeartTracking(Krupa):
 
     def _loop_model(self) -> tuple[float, float]:
         """(compute delay, drives' time constant), s, for the lead: identified from the stages'
-        record (self.identified), or the calibration's beliefs (tracking.loop_model, drives.MIN_FIT)."""
+        record (self.identified), or the calibration's beliefs (tracking.loop_model, loop.MIN_FIT)."""
         believed = self.believed_delay_s, self.believed_lag_s
         if self.scenario.tracking.loop_model != "identified":
             return believed
