@@ -257,6 +257,7 @@ MEANINGS = {
         "loop_model": ("", "the lead's compute delay and drives' lag: identified from the excitation, or the calibration's beliefs (no excitation)"),
         "excitation_s": ("s", "how long pitch and yaw follow the random binary excitation from the start, before the compensator"),
         "excitation_rate": ("rad/s", "the excitation's rate, its sign drawn each control period"),
+        "jacobian": ("", "the image Jacobian: least squares over the excitation's frames (identification/jacobian.py; the model's where refused or without an excitation), or the believed model's"),
     },
     "Tracking": {
         "predictor": ("", "harmonic bank, repetitive (one period back) or last_sample (none)"),

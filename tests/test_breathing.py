@@ -48,7 +48,8 @@ def test_drives_behind_a_velocity_loop_are_identified_as_second_order(make_sim):
     T_i = 6.5 ms. One lag fits the 5 s excitation's record under 90%; the second order
     (identification/linear.py) fits it, its lead the 80 ms delay plus that mean lag (6.50 ms
     measured)."""
-    sim = make_sim("breathing_laparoscope", "run.duration_s=5.1", "controller.excitation_s=5", "robot.drive='velocity_loop'",
+    sim = make_sim("breathing_laparoscope", "run.duration_s=5.1", "controller.excitation_s=5", "controller.jacobian='model'",
+                   "robot.drive='velocity_loop'",
                    "robot.integral_time_s=0.05", "robot.inertia_ratio=1.3", "robot.viscous_friction=5")
     metrics = sim.run()
     k = 1 / 0.02 / 1.3

@@ -37,6 +37,7 @@ from surgisim.fields import choice, num, vector
 from surgisim.identification.drives import DriveRecord
 from surgisim.identification.loop import loop_model, metrics as loop_metrics
 from surgisim.identification.excitation import Excitation
+from surgisim.identification.jacobian import fit_jacobian
 from surgisim.parts import Measurement
 from surgisim.prediction import trust
 from surgisim.prediction.harmonic import HarmonicPredictor
@@ -54,8 +55,10 @@ class CompensationController(Timing):
     the predicted disturbance), with the predictor "harmonic" (prediction/harmonic.py),
     "repetitive" (one period back) or "last_sample" (none). breathing_hz and heart_hz are the
     nominal rates the trackers start from and the repetitive predictor's period uses (0: that
-    component is not modelled). The Jacobian is the believed model's at the start (calibration.py,
-    with the depth estimate depth_m), towards desired_px; its lead is the compute delay plus the
+    component is not modelled). The Jacobian is identified from the excitation's frames exposed
+    before the motion starts (jacobian "identified", identification/jacobian.py; the model's
+    where the fit is refused or there is no excitation) or the believed model's at the start (jacobian "model": calibration.py, with the depth
+    estimate depth_m), towards desired_px; its lead is the compute delay plus the
     drives' lag (which also smooths the fed-forward rate), identified over excitation_s of a
     random binary excitation of excitation_rate on pitch and yaw from the start, or believed
     (loop_model "calibrated")."""
@@ -70,6 +73,7 @@ class CompensationController(Timing):
     loop_model: str = choice("identified", "identified", "calibrated")
     excitation_s: float = num(0.8, lo=0.0)               # before the motion starts (motion.start_s)
     excitation_rate: float = num(0.05, lo=0.0, lo_open=True)   # rad/s, pitch and yaw
+    jacobian: str = choice("identified", "identified", "model")
 
 
 def check_breathing(where: str, s) -> None:
@@ -85,6 +89,10 @@ def check_breathing(where: str, s) -> None:
         raise ScenarioError(f"{where}: controller.excitation_s: expected at least {MIN_EXCITATION_PERIODS} control "
                             f"periods ({MIN_EXCITATION_PERIODS / ctl.rate_hz:g} s at {ctl.rate_hz:g} Hz) to identify "
                             f"the loop from, got {ctl.excitation_s:g} (or controller.loop_model = \"calibrated\")")
+    if ctl.loop_model == "identified" and ctl.jacobian == "identified" and ctl.excitation_s > s.motion.start_s:
+        raise ScenarioError(f"{where}: controller.excitation_s: expected at most motion.start_s "
+                            f"({s.motion.start_s:g} s): the Jacobian is fitted from the excitation's frames with the "
+                            f"organ still, got {ctl.excitation_s:g} (or controller.jacobian = \"model\")")
     if ctl.breathing_hz > 0 and 0 < ctl.heart_hz <= ctl.breathing_hz:
         raise ScenarioError(f"{where}: controller.heart_hz: expected a rate above controller.breathing_hz "
                             f"({ctl.breathing_hz:g} Hz), got {ctl.heart_hz:g}")
@@ -94,7 +102,7 @@ def check_breathing(where: str, s) -> None:
 METRICS = ("mode", "predictor", "rms_disturbance_px", "rms_residual_px", "residual_ratio", "residual_ratio_whole",
            "residual_offset_px", "rms_disturbance_mm", "rms_residual_mm", "residual_ratio_mm", "prediction_rms_px",
            "prediction_rms_mm", "freq_error_ratio", "time_unlocked_s", "settle_s", "loop_delay_s", "loop_lag_s", "loop_order",
-           "loop_fit_percent", "loop_validation_percent") + m.COMMON
+           "loop_fit_percent", "loop_validation_percent", "jacobian_source", "jacobian_error") + m.COMMON
 
 INPUTS = [0, 1]   # trocar_pitch, trocar_yaw
 MIN_EXCITATION_PERIODS = 10
@@ -121,7 +129,9 @@ class Breathing(Loop):
         self.q_ref = self.encoders()                  # the joints as read at the start
         self.wMc_ref = self.plant.camera_pose()      # truth, for the disturbance
         Jc, _ = self.model.jacobians(self.q_ref)
-        self.J = (interaction_pixel(self.desired_px, ctl.depth_m, calibration) @ Jc)[:, INPUTS]
+        self.J = (interaction_pixel(self.desired_px, ctl.depth_m, calibration) @ Jc)[:, INPUTS]   # the model's
+        self.J_source = "model"
+        self.excited: list = []         # per frame before the take-over: (pitch, yaw encoders, mark px or nan)
         self.compensator: Compensator | None = None
         self.identified = None          # the loop's DriveModel, identified after the excitation
         if ctl.loop_model == "identified":
@@ -144,6 +154,11 @@ class Breathing(Loop):
             delay_s, lag_s, self.identified = loop_model(self.drive_record, self.control_every * self.dt,
                                                          sc.robot.encoder_resolution, believed)
         self.lead_s = delay_s + lag_s
+        if ctl.loop_model == "identified" and ctl.jacobian == "identified":
+            q, px = (np.array(column) for column in zip(*self.excited)) if self.excited else (np.zeros((0, 2)),) * 2
+            J = fit_jacobian(q, px, np.asarray(sc.robot.encoder_resolution)[INPUTS])
+            if J is not None:
+                self.J, self.J_source = J, "identified"
         dt = 1.0 / sc.camera.rate_hz
         px_per_m = self.believed_intrinsics.fx / ctl.depth_m
         predictors = [make_predictor(ctl.predictor, dt, ctl.breathing_hz, ctl.heart_hz, px_per_m) for _ in range(2)]
@@ -165,6 +180,8 @@ class Breathing(Loop):
         self.measurement = Measurement(frame.stamp, frame.encoders, {"mark": None if blob is None else blob.uv}, blob)
         self.inform_controller()
         self.measured_px.append(blob.uv if blob is not None else np.full(2, np.nan))
+        if self.compensator is None:
+            self.excited.append((frame.encoders[INPUTS], self.measured_px[-1]))
         self.true_px.append(frame.truth["mark_px"])
 
     def command(self) -> np.ndarray:
@@ -179,6 +196,20 @@ class Breathing(Loop):
         if isinstance(predictor, HarmonicPredictor) and predictor.locked:
             self.rates.append((self.t, predictor.omegas[0] / (2 * np.pi)))
         return out
+
+    def true_jacobian(self) -> np.ndarray:
+        """The mark's image motion (px/rad) per pitch and yaw at the start joints, by central
+        differences through the true holder (truth)."""
+        columns = []
+        for i in INPUTS:
+            px = []
+            for step in (1e-5, -1e-5):
+                q = self.q_ref.copy()
+                q[i] += step
+                wMc = self.plant.holder.frame_pose(self.scenario.robot.camera_frame, q)
+                px.append(self.intrinsics.project((np.linalg.inv(wMc) @ np.append(self.mark_point(0.0), 1.0))[:3]))
+            columns.append((px[0] - px[1]) / 2e-5)
+        return np.column_stack(columns)
 
     def true_disturbance_px(self, t: float) -> np.ndarray:
         """The mark's pixel from the start pose at time t: its image motion with the controller off."""
@@ -198,6 +229,8 @@ class Breathing(Loop):
                "features_lost_frames": int(np.isnan(np.array(self.measured_px)[:, 0]).sum()),
                "time_unlocked_s": self.compensator.unlocked_s if self.compensator is not None else 0.0}
         out.update(loop_metrics(self.identified))
+        J_true = self.true_jacobian()
+        out.update(jacobian_source=self.J_source, jacobian_error=float(np.linalg.norm(self.J - J_true) / np.linalg.norm(J_true)))
         if not after.any():
             return out
         K = self.intrinsics
