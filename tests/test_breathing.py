@@ -41,6 +41,17 @@ def test_the_lead_is_identified_from_the_excitation_not_believed(runs):
     assert sim.lead_s == pytest.approx(metrics["loop_delay_s"] + metrics["loop_lag_s"])
 
 
+def test_the_image_jacobian_is_identified_from_the_excitation(runs, make_sim):
+    """The excitation's 20 frames (pitch and yaw a random walk of 4-10 mrad, the liver still) fit
+    the mark's pixel motion per joint within 3% of the true Jacobian (1.2% measured on seed 0);
+    the model's, from the believed intrinsics, holder and the 10% wrong depth estimate, is
+    further off (6.9%)."""
+    metrics, _ = runs["predictive"]
+    assert metrics["jacobian_source"] == "identified" and metrics["jacobian_error"] < 0.03
+    model = make_sim("breathing_laparoscope", "run.duration_s=0.9", "controller.jacobian='model'").run()
+    assert model["jacobian_source"] == "model" and model["jacobian_error"] > 2 * metrics["jacobian_error"]
+
+
 def test_drives_behind_a_velocity_loop_are_identified_as_second_order(make_sim):
     """The holder's axes behind computed torque (robot.drive = "velocity_loop", kinematics/axes.py):
     a PI velocity loop of gain 1 / 20 ms and integral time 50 ms, the true inertia 1.3x the
