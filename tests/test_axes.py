@@ -24,19 +24,29 @@ def run(loop: VelocityLoop, commands) -> tuple[np.ndarray, np.ndarray]:
 
 def test_ideal_axes_are_the_first_order_lag():
     """K_p = 1 / tau, the inertia as modelled, no friction, no integral: the lag's exact solution
-    (end and mean rates) within 4e-4, the largest change of command being 2 (Heun's method on
-    0.1 ms sub-steps: 1.2e-4 measured there), with and without the acceleration limit (respond
-    ramps a whole step or none, the axes clip within it)."""
-    commands = np.repeat([1.0, -0.5, 0.0, 2.0], 25)
-    for limit in (np.inf, 50.0):
-        ends, means = run(VelocityLoop(AxisModel(250.0, 0.0, 1.0, 0.0, 0.0, np.full(1, limit)), 1), commands)
-        v, exact_ends, exact_means = np.zeros(1), [], []
-        for u in commands:
-            v, mean = respond(v, np.array([u]), DT, 0.004, np.full(1, limit))
-            exact_ends.append(v[0])
-            exact_means.append(mean[0])
-        np.testing.assert_allclose(ends, exact_ends, atol=4e-4)
-        np.testing.assert_allclose(means, exact_means, atol=4e-4)
+    (end and mean rates, joints.respond) within 4e-4, the largest change of command being 2
+    (Heun's method on 0.1 ms sub-steps: 1.2e-4 measured there)."""
+    commands = np.repeat([1.0, -0.5, 0.0, 2.0, 0.83], 25)
+    ends, means = run(VelocityLoop(AxisModel(250.0, 0.0, 1.0, 0.0, 0.0, np.full(1, np.inf)), 1), commands)
+    v, exact_ends, exact_means = np.zeros(1), [], []
+    for u in commands:
+        v, mean = respond(v, np.array([u]), DT, 0.004, np.full(1, np.inf))
+        exact_ends.append(v[0])
+        exact_means.append(mean[0])
+    np.testing.assert_allclose(ends, exact_ends, atol=4e-4)
+    np.testing.assert_allclose(means, exact_means, atol=4e-4)
+
+
+def test_the_acceleration_limit_clips_the_loop():
+    """The same loop with its acceleration limited to 50 units/s^2, a step of 2 from rest: a ramp
+    at the limit until the lag's own deceleration is under it (t1 = (2 - 50 / K_p) / 50 = 36
+    ms), then the lag, v = 2 - (50 / K_p) exp(-K_p (t - t1)): within 4e-4 at every step.
+    (joints.respond ramps a whole step or none, so it is not this curve near t1.)"""
+    ends, _ = run(VelocityLoop(AxisModel(250.0, 0.0, 1.0, 0.0, 0.0, np.full(1, 50.0)), 1), np.full(40, 2.0))
+    t = DT * np.arange(1, 41)
+    t1 = (2.0 - 50.0 / 250.0) / 50.0
+    expected = np.where(t < t1, 50.0 * t, 2.0 - 0.2 * np.exp(-250.0 * (t - t1)))
+    np.testing.assert_allclose(ends, expected, atol=4e-4)
 
 
 def test_a_pi_velocity_loop_follows_its_transfer_function():

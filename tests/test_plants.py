@@ -90,6 +90,8 @@ def test_holder_stays_within_its_limits_and_holds_as_its_drives(plants, start, s
     lower, upper, vmax = plant.holder.lower, plant.holder.upper, plant.velocity_limit
     np.testing.assert_array_equal([lower, upper], [[-1.0472, -1.0472, 0.02, -3.1416], [1.0472, 1.0472, 0.25, 3.1416]])
     plant.q, plant.qdot = q.copy(), np.zeros(4)     # the drives at rest
+    if isinstance(plant.drive, fulcrum.VelocityLoop):
+        plant.drive.integral[:] = 0.0               # (its P loop keeps none; a PI loop overshoots a hold)
     counts = plant.joint_limit_violations, plant.velocity_limit_violations
     rate = np.zeros(4)
     for u, steps in sequence:
@@ -108,8 +110,12 @@ def test_holder_stays_within_its_limits_and_holds_as_its_drives(plants, start, s
                 free = (q_next > lower) & (q_next < upper)
                 assert np.all(new_rate * rate >= 0.0) and np.all(np.abs(new_rate) <= np.abs(rate) * (1 + 1e-9) + 1e-12)
                 assert np.all(moved * rate >= 0.0)  # nor does the joint move back
-                lag = plant.drive                   # (friction stops the velocity loop's axes sooner: no bound)
-                if isinstance(lag, fulcrum.Lag) and lag.time_constant == 0 and np.all(np.isinf(lag.accel_limit)):
+                lag = plant.drive
+                if isinstance(lag, fulcrum.VelocityLoop):   # the drive's limit, and friction's deceleration
+                    m = lag.model
+                    bound = (m.accel_limit / m.inertia_ratio + m.viscous * np.abs(rate) + m.coulomb) * DT
+                    assert np.all(np.abs(new_rate - rate)[free] <= (bound * (1 + 1e-9) + 1e-12)[free])
+                elif isinstance(lag, fulcrum.Lag) and lag.time_constant == 0 and np.all(np.isinf(lag.accel_limit)):
                     np.testing.assert_array_equal(moved, 0.0)      # an ideal drive stops within the step
                 elif isinstance(lag, fulcrum.Lag) and np.all(np.isinf(lag.accel_limit)):   # no faster than exp(-dt / tau)
                     decay = np.exp(-DT / lag.time_constant)

@@ -13,10 +13,11 @@ output-error model: the ARX least-squares estimate (the equation above with an e
 first, then the squared error of the rates simulated from the commands alone minimised from
 there (scipy's least_squares): least squares reads the encoders' quantisation as equation error
 and moves the poles toward zero, the output error does not. For n = 2..MAX_ORDER and d =
-1..max_delay + 1 the model of least MDL = N ln V + p ln N wins (V the mean squared output error
-over the N rates of all axes, p their parameters). The record must hold at least 120 periods
-(ten equations per parameter of the highest order's search: breathing_laparoscope's 25 Hz loop
-needs controller.excitation_s = 5 s, where the one lag of drives.py needs 10 periods).
+1..max_delay + 1 the model of least MDL = sum_i N ln V_i + p ln N wins (V_i axis i's mean
+squared output error over its N rates, each axis in its own units, p the parameters of all
+axes). The record must hold at least 120 periods (ten per parameter of the highest order, 7,
+plus the longest delay, 5: breathing_laparoscope's 25 Hz loop needs controller.excitation_s =
+5 s, where the one lag of drives.py needs 10 periods); the validation refits to two thirds of it.
 
 What it gives: the poles (the roots of z^n + a_1 z^(n-1) + ... + a_n, continuous ln(z) / T,
 1/s) and the lead a law needs from a command to the joints' response: the compute delay plus
@@ -59,7 +60,7 @@ class LinearModel:
         return (tau_g - 1) * self.period_s
 
     def simulate(self, u: np.ndarray) -> np.ndarray:
-        """v_hat (n - 1, axes) from the commands u (n, axes) alone."""
+        """v_hat (len(u) - 1, axes) from the commands u (len(u), axes) alone."""
         return np.column_stack([_simulate(u[:, i], self.a[i], self.b[i], self.d) for i in range(u.shape[1])])
 
 
@@ -111,14 +112,14 @@ def fit(commands: np.ndarray, encoders: np.ndarray, period_s: float, max_delay: 
     for n in range(2, MAX_ORDER + 1):
         for d in range(1, max_delay + 2):
             thetas, sse = zip(*(_output_error(v[:, i], u[:, i], n, d) for i in range(u.shape[1])))
-            rates = v.size
-            mdl = rates * np.log(max(sum(sse) / rates, 1e-300)) + (2 * n + 1) * u.shape[1] * np.log(rates)
+            rates = len(v)
+            mdl = sum(rates * np.log(max(e / rates, 1e-300)) for e in sse) + (2 * n + 1) * u.shape[1] * np.log(rates)
             if best is None or mdl < best[0]:
                 best = (mdl, LinearModel(d, np.array([t[:n] for t in thetas]), np.array([t[n:] for t in thetas]), period_s))
     return best[1]
 
 
-def scores(model: LinearModel, commands: np.ndarray, encoders: np.ndarray, max_delay: int = 4) -> tuple[float, float | None]:
+def scores(model: LinearModel, commands: np.ndarray, encoders: np.ndarray) -> tuple[float, float | None]:
     """(fit, validation) percent, the worst axis, as drives.py scores its model: the positions
     simulated from the commands; the validation refits the model's order and delay to the first
     two thirds and scores the last third."""
@@ -133,8 +134,8 @@ def scores(model: LinearModel, commands: np.ndarray, encoders: np.ndarray, max_d
 
 
 def identify(commands, encoders, period_s: float, axes: tuple) -> DriveModel | None:
-    """The DriveModel of the model of least MDL on the given axes (the delay and the lead the
-    median over them: the lag is the lead less the delay), scored as drives.py scores its own;
+    """The DriveModel of the model of least MDL on the given axes (the delay shared by them, the
+    lead their median: the lag is the lead less the delay), scored as drives.py scores its own;
     None when the record is too short."""
     u, q = np.asarray(commands, dtype=float)[:, list(axes)], np.asarray(encoders, dtype=float)[:, list(axes)]
     model = fit(u, q, period_s)

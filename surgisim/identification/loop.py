@@ -1,7 +1,8 @@
 """Which identified model a law's lead comes from (the tasks' controller.loop_model and
 tracking.loop_model = "identified"): drives.py's one lag behind the compute delay first; where it
 fits the record worse than MIN_FIT, a model of higher order (linear.py, its order chosen by
-MDL); where neither fits, the calibration's beliefs.
+MDL), if it fits better and its mean lag is finite and not negative (a lead shorter than the
+delay is not a drive's); where neither fits, the calibration's beliefs.
 """
 import numpy as np
 
@@ -18,7 +19,10 @@ def loop_model(record: DriveRecord, period_s: float, resolution, believed: tuple
     nothing was so commanded or no model fits."""
     model = drives.identify(record.commands, record.encoders, period_s, min_rate=np.asarray(resolution) / period_s)
     if model is not None and model.fit_percent < MIN_FIT:
-        model = linear.identify(record.commands, record.encoders, period_s, model.axes) or model
+        higher = linear.identify(record.commands, record.encoders, period_s, model.axes)
+        if higher is not None and higher.fit_percent > model.fit_percent and np.isfinite(higher.time_constant_s) \
+                and higher.time_constant_s >= 0:
+            model = higher
     if model is None or model.fit_percent < MIN_FIT:
         return (*believed, model)
     return model.delay_s, model.time_constant_s, model

@@ -3,11 +3,13 @@
 
 The liver moves with breathing (world/phantom.py MovingOrgan, world/motion.py), carrying a
 painted mark; the camera on the holder finds it by colour (vision/colour.py). The controller
-(control/compensation.py) moves trocar_pitch and trocar_yaw. Its Jacobian is the calibrated
-model's at the start, J = L(s*, Z_hat) J_c(q0) (pixels per joint rad: the point interaction
-matrix with the believed intrinsics and the depth estimate, the camera Jacobian of the believed
-holder model at the start encoders), estimated once; the disturbance it learns from is the
-measured pixel minus J (q - q0), never the organ's motion. Its lead (from a command to the
+(control/compensation.py) moves trocar_pitch and trocar_yaw. Its Jacobian (pixels per joint
+rad) is identified by least squares over the excitation's frames (below; identification/
+jacobian.py), or the calibrated model's at the start, J = L(s*, Z_hat) J_c(q0) (the point
+interaction matrix with the believed intrinsics and the depth estimate, the camera Jacobian of
+the believed holder model at the start encoders; controller.jacobian = "model", or where the
+fit is refused); either is fixed for the run. The disturbance it learns from is the measured
+pixel minus J (q - q0), never the organ's motion. Its lead (from a command to the
 joints' response) is the compute delay plus the drives' time constant, identified first: for
 controller.excitation_s from the start, before the organ moves, pitch and yaw follow a random
 binary excitation (identification/excitation.py) and the loop is fitted to the commands and the

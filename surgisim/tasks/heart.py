@@ -195,8 +195,9 @@ class HeartTracking(Krupa):
         return TipCompensation(self.compensator, self.model, DRIVEN)
 
     def _loop_model(self) -> tuple[float, float]:
-        """(compute delay, drives' time constant), s, for the lead: identified from the stages'
-        record (self.identified), or the calibration's beliefs (tracking.loop_model, loop.MIN_FIT)."""
+        """(compute delay, drives' time constant or a higher-order model's mean lag), s, for the
+        lead: identified from the stages' record (self.identified), or the calibration's beliefs
+        (tracking.loop_model, loop.MIN_FIT)."""
         believed = self.believed_delay_s, self.believed_lag_s
         if self.scenario.tracking.loop_model != "identified":
             return believed

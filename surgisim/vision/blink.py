@@ -115,7 +115,7 @@ class BlinkDetector:
 def complete(last: np.ndarray, found: np.ndarray, max_motion_px: float) -> np.ndarray | None:
     """The four spots: found (3, 2) px matched to three of last (4, 2), the fourth moved by the
     affine map that takes those three to found (module docstring); None when no assignment keeps
-    every spot within max_motion_px of its own or the three are (nearly) collinear."""
+    every spot within max_motion_px of its own or those three stood (nearly) collinear in last."""
     best, best_cost = None, np.inf
     for order in permutations(range(4), 3):
         moves = np.linalg.norm(found - last[list(order)], axis=1)
@@ -125,7 +125,7 @@ def complete(last: np.ndarray, found: np.ndarray, max_motion_px: float) -> np.nd
         return None
     before = np.column_stack([last[list(best)], np.ones(3)])
     spread = np.linalg.norm(np.diff(last[list(best)], axis=0), axis=1).max()
-    if abs(np.linalg.det(before)) < 1e-3 * spread**2:
+    if abs(np.linalg.det(before)) <= 1e-3 * spread**2:
         return None
     affine = np.linalg.solve(before, found)                    # (3, 2): [u v 1] @ affine
     missing = ({0, 1, 2, 3} - set(best)).pop()
