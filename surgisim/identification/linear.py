@@ -100,6 +100,12 @@ def _output_error(v: np.ndarray, u: np.ndarray, n: int, d: int) -> tuple[np.ndar
     return solved.x, float(np.sum(residual(solved.x) ** 2))
 
 
+def _fit_axes(v: np.ndarray, u: np.ndarray, n: int, d: int, period_s: float) -> tuple[LinearModel, list]:
+    """Each axis's output-error model of order n and delay d; and their squared errors."""
+    thetas, sse = zip(*(_output_error(v[:, i], u[:, i], n, d) for i in range(u.shape[1])))
+    return LinearModel(d, np.array([t[:n] for t in thetas]), np.array([t[n:] for t in thetas]), period_s), list(sse)
+
+
 def fit(commands: np.ndarray, encoders: np.ndarray, period_s: float, max_delay: int = 4) -> LinearModel | None:
     """The model of least MDL (module docstring) from the commands (n, axes) issued at each
     control step and the encoders (n, axes) read at the same steps; None when the record is too
@@ -111,11 +117,11 @@ def fit(commands: np.ndarray, encoders: np.ndarray, period_s: float, max_delay: 
     best = None
     for n in range(2, MAX_ORDER + 1):
         for d in range(1, max_delay + 2):
-            thetas, sse = zip(*(_output_error(v[:, i], u[:, i], n, d) for i in range(u.shape[1])))
+            model, sse = _fit_axes(v, u, n, d, period_s)
             rates = len(v)
             mdl = sum(rates * np.log(max(e / rates, 1e-300)) for e in sse) + (2 * n + 1) * u.shape[1] * np.log(rates)
             if best is None or mdl < best[0]:
-                best = (mdl, LinearModel(d, np.array([t[:n] for t in thetas]), np.array([t[n:] for t in thetas]), period_s))
+                best = (mdl, model)
     return best[1]
 
 
@@ -126,10 +132,7 @@ def scores(model: LinearModel, commands: np.ndarray, encoders: np.ndarray) -> tu
     u, q = np.asarray(commands, dtype=float), np.asarray(encoders, dtype=float)
     fitted = float(_position_fit(q, model.simulate(u), model.period_s).min())
     split = len(u) - int(len(u) * HELD_OUT)
-    v = np.diff(q[:split], axis=0) / model.period_s
-    thetas = [_output_error(v[:, i], u[:split, i], model.order, model.d)[0] for i in range(u.shape[1])]
-    n = model.order
-    held = LinearModel(model.d, np.array([t[:n] for t in thetas]), np.array([t[n:] for t in thetas]), model.period_s)
+    held, _ = _fit_axes(np.diff(q[:split], axis=0) / model.period_s, u[:split], model.order, model.d, model.period_s)
     return fitted, float(_position_fit(q[split - 1:], held.simulate(u)[split - 1:], model.period_s).min())
 
 

@@ -54,7 +54,7 @@ class VelocityLoop:
         a = m.gain * (e + (w / m.integral_time_s if m.integral_time_s > 0 else 0.0))
         drive = np.clip(a, -m.accel_limit, m.accel_limit) / m.inertia_ratio
         direction = np.where(v != 0, np.sign(v), np.sign(drive))
-        return drive - m.viscous * v - m.coulomb * direction, (e if m.integral_time_s > 0 else 0.0 * e), drive
+        return drive - m.viscous * v - m.coulomb * direction, (e if m.integral_time_s > 0 else np.zeros_like(e)), drive
 
     def respond(self, qdot: np.ndarray, qdot_cmd: np.ndarray, dt: float, commit: bool = True):
         """(the joints' rates at the step's end, their mean over it) after dt seconds of the

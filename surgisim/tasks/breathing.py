@@ -157,7 +157,7 @@ class Breathing(Loop):
                                                          sc.robot.encoder_resolution, believed)
         self.lead_s = delay_s + lag_s
         if ctl.loop_model == "identified" and ctl.jacobian == "identified":
-            q, px = (np.array(column) for column in zip(*self.excited)) if self.excited else (np.zeros((0, 2)),) * 2
+            q, px = (np.reshape([e[k] for e in self.excited], (-1, 2)) for k in (0, 1))
             J = fit_jacobian(q, px, np.asarray(sc.robot.encoder_resolution)[INPUTS])
             if J is not None:
                 self.J, self.J_source = J, "identified"
