@@ -251,9 +251,13 @@ class Loop:
 
     def render(self, wMc: np.ndarray) -> np.ndarray:
         """The camera's RGB image from pose wMc."""
+        return self.start_render(wMc)()
+
+    def start_render(self, wMc: np.ndarray):
+        """render's image as a function that returns it, drawn meanwhile (Scene.start_render)."""
         c = self.intrinsics
-        return self.scene.render(column_major(gl_view(wMc)), self.projection, c.width, c.height,
-                                 -wMc[:3, 2], self.lighting)
+        return self.scene.start_render(column_major(gl_view(wMc)), self.projection, c.width, c.height,
+                                       -wMc[:3, 2], self.lighting)
 
     # --- a world with a phantom ---------------------------------------------------------------
     def load_phantom(self) -> None:
@@ -358,7 +362,8 @@ class Loop:
         truth = self.prepare_exposure(wMc)
         truth["wMc"] = wMc
         c = self.scenario.camera
-        image = self.render(wMc) if c.blur_samples == 1 and c.readout_s == 0 else self._exposed_over_time()
+        image = (self.start_render(wMc) if c.blur_samples == 1 and c.readout_s == 0
+                 else self._exposed_over_time())
         self.acquisition.expose(self.n, self.t, image, self.encoders(), truth)
 
     def blur_offsets(self) -> np.ndarray:

@@ -2,7 +2,8 @@
 the rendered disc's centroid with both, near the image borders too; the GL image of a scenario's
 scene is TinyRenderer's up to a few pixels at triangle edges, primitives included (with and
 without a specular term); GL leaves out the shapes wholly outside the view, which changes no pixel;
-GL renders and runs are bit-identical run after run, in one process and in two; auto falls back
+GL renders and runs are bit-identical run after run, in one process and in two; a frame started
+and read back later is the frame of the world when it started; auto falls back
 to tiny where no EGL context can be made, an explicit gl there is a one-line error. The GL tests
 skip, saying why, without an EGL context."""
 import gc
@@ -190,6 +191,21 @@ def test_gl_renders_and_runs_are_bit_identical(make_sim):
         runs.append({k: v for k, v in run.items() if k not in ("wall_time_s", "realtime_factor")})
     assert runs[0] == runs[1]
     assert runs[0]["frames"] > 20 and runs[0]["initial_error_px"] > 80 and runs[0]["renderer"] == "gl"
+
+
+def test_a_started_gl_frame_read_late_shows_the_world_when_started(make_sim):
+    """A frame started, then the camera moved and the next frame started, reads back as the frame
+    rendered at once (its draws were taken when it started), and the next as its own."""
+    renderer_or_skip("gl")
+    sim = make_sim("laparoscope_centering", 'camera.renderer="gl"')
+    wMc = sim.camera_pose()
+    moved = wMc @ homogeneous(rpy_matrix([0.1, 0.0, 0.0]), [0.0, 0.0, 0.01])
+    now, then = sim.render(wMc), sim.render(moved)
+    assert np.abs(now.astype(int) - then).mean() > 5          # the two poses differ in the image
+    first = sim.start_render(wMc)
+    second = sim.start_render(moved)
+    assert np.array_equal(second(), then) and np.array_equal(first(), now)
+    assert first() is first()
 
 
 def test_gl_runs_in_two_processes_give_the_same_metrics(tmp_path):

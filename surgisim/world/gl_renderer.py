@@ -24,11 +24,14 @@ Raster: TinyRenderer samples pixel (i, j) at integer raster coordinates, OpenGL 
 half in x and y (normalized device coordinates +1/W, +1/H): both renderers then put a point
 where K projects it (camera/model.py, tests/test_gl_renderer.py).
 
-One EGL context per process (egl_context), made with LP_NUM_THREADS=0: Mesa's llvmpipe then
-rasterizes in the calling thread, in a fixed order, and a scene renders bit-identically run after
-run (with a rasterizer thread, each frame is handed to it and waited for: on a loaded 2-core
-machine that wait cost as much as the small frames' drawing, BENCHMARKS.md).
+One EGL context per process (egl_context), made with LP_NUM_THREADS=1: Mesa's llvmpipe
+rasterizes in one thread of its own, tile by tile in a fixed order, and a scene renders
+bit-identically run after run. A frame is started (GLRenderer.start: its draws issued and flushed
+to that thread) and read back when it is needed (the function start returns), so the loop's own
+work runs while it is drawn: a camera frame is read when vision receives it, after its latency
+(camera/acquisition.py). A renderer reads its frame in flight back before it draws the next.
 """
+import ctypes
 import functools
 import itertools
 import math
@@ -109,10 +112,10 @@ _CONTEXT: dict = {}     # "context": the process's moderngl.Context, or "error":
 
 def egl_context():
     """The process's one standalone EGL context (moderngl), made at the first call with
-    LP_NUM_THREADS=0 (llvmpipe rasterizes in the calling thread); raises GLUnavailable with the
-    reason."""
+    LP_NUM_THREADS=1 (llvmpipe rasterizes in one thread beside the caller); raises GLUnavailable
+    with the reason."""
     if not _CONTEXT:
-        os.environ["LP_NUM_THREADS"] = "0"
+        os.environ["LP_NUM_THREADS"] = "1"
         try:
             import moderngl
 
@@ -123,7 +126,7 @@ def egl_context():
                         for specular in (False, True)}
             for program in programs.values():
                 program["tex"].value = 0                  # the texture unit every textured draw uses
-            _CONTEXT.update(context=context, programs=programs)
+            _CONTEXT.update(context=context, programs=programs, flush=_gl_flush(context))
         # moderngl and glcontext raise plain Exceptions (a missing libEGL, no display, no config):
         # any of them means no GL here, and its text says which.
         except Exception as exc:
@@ -132,6 +135,15 @@ def egl_context():
     if "error" in _CONTEXT:
         raise GLUnavailable(_CONTEXT["error"])
     return _CONTEXT["context"]
+
+
+def _gl_flush(context):
+    """glFlush of the context (hands the draws issued so far to the rasterizer without waiting),
+    loaded through glcontext's loader: moderngl has no flush of its own. A no-op where the loader
+    is not there (moderngl other than 5.13's layout): the frame is then drawn when it is read."""
+    loader = getattr(context.mglo, "_context", None)
+    address = loader.load_opengl_function("glFlush") if hasattr(loader, "load_opengl_function") else 0
+    return ctypes.CFUNCTYPE(None)(address) if address else (lambda: None)
 
 
 _RESOLVED: dict = {}
@@ -389,6 +401,7 @@ class GLRenderer:
         self.shifted_projections: dict = {}   # (width, height, projection): shift @ projection
         self.framebuffers: dict = {}       # (width, height): (framebuffer, its RGBA read-back buffer)
         self.gpu_textures: dict = {}
+        self._in_flight = None             # the started frame's read, until it is read
 
     def release(self) -> None:
         """Free the GPU objects of this scene (the context stays for the process)."""
@@ -404,6 +417,7 @@ class GLRenderer:
                 attachment.release()
             fbo.release()
         self.draws, self.bodies, self.framebuffers, self.gpu_textures = [], [], {}, {}
+        self._in_flight = None
         self.seen_bodies, self.poses = 0, np.zeros((0, 4, 4))
 
     # --- what the client holds --------------------------------------------------------------------
@@ -522,6 +536,15 @@ class GLRenderer:
                light_direction: np.ndarray, lighting) -> np.ndarray:
         """RGB image (height, width, 3) uint8: view and projection as getCameraImage takes them
         (column-major 4x4), light_direction (world) towards the light, lighting's coefficients."""
+        return self.start(view, projection, width, height, light_direction, lighting)()
+
+    def start(self, view: list, projection: list, width: int, height: int,
+              light_direction: np.ndarray, lighting):
+        """Issue render's frame to the rasterizer thread; returns the function that gives its
+        image (waiting for it if it is still drawn), the same array at every call. The frame
+        before, if not read yet, is read first."""
+        if self._in_flight is not None:
+            self._in_flight()
         self._sync_bodies()
         ctx = self.context
         fbo, readback = self._framebuffer(width, height)
@@ -542,11 +565,21 @@ class GLRenderer:
             distances = (models @ self.centres)[:, :, 0] @ frustum_planes(PV).T
             in_view = np.flatnonzero((distances > self.reach).all(axis=1))
             self._draw(in_view, models[in_view], PV, specular)
-        # RGBA as the framebuffer holds it, a copy (RGB makes Mesa convert: 106 us against 12 at
-        # 160x120), then rows top first and RGB by OpenCV, into a new array (a numpy copy of the
-        # RGB channels: 8x slower).
-        fbo.read_into(readback, (0, 0, width, height), components=4, alignment=1)
-        return cv2.cvtColor(readback[::-1], cv2.COLOR_RGBA2RGB)
+        _CONTEXT["flush"]()
+        image = []
+
+        def read() -> np.ndarray:
+            # RGBA as the framebuffer holds it, a copy (RGB makes Mesa convert: 106 us against 12
+            # at 160x120), then rows top first and RGB by OpenCV, into a new array (a numpy copy of
+            # the RGB channels: 8x slower).
+            if not image:
+                fbo.read_into(readback, (0, 0, width, height), components=4, alignment=1)
+                image.append(cv2.cvtColor(readback[::-1], cv2.COLOR_RGBA2RGB))
+                self._in_flight = None
+            return image[0]
+
+        self._in_flight = read
+        return read
 
     def _draw(self, in_view: np.ndarray, models: np.ndarray, PV: np.ndarray, specular: bool) -> None:
         """Draw the shapes in view (indices into self.draws, in order), their models world <- shape,

@@ -178,11 +178,18 @@ class Scene:
                light_direction: np.ndarray, lighting: Lighting) -> np.ndarray:
         """RGB image (height, width, 3) uint8 with the scene's renderer: view and projection
         column-major (camera/model.py), light_direction (world) towards the light."""
+        return self.start_render(view, projection, width, height, light_direction, lighting)()
+
+    def start_render(self, view: list, projection: list, width: int, height: int,
+                     light_direction: np.ndarray, lighting: Lighting):
+        """render's image as a function that returns it: gl draws it meanwhile in llvmpipe's
+        thread (gl_renderer.GLRenderer.start); tiny has drawn it already."""
         if self._gl is not None:
-            return self._gl.render(view, projection, width, height, light_direction, lighting)
+            return self._gl.start(view, projection, width, height, light_direction, lighting)
         img = self.client.getCameraImage(
             width, height, viewMatrix=view, projectionMatrix=projection,
             renderer=pb.ER_TINY_RENDERER, flags=pb.ER_NO_SEGMENTATION_MASK, shadow=0,
             lightDirection=light_direction.tolist(), lightAmbientCoeff=lighting.ambient,
             lightDiffuseCoeff=lighting.diffuse, lightSpecularCoeff=lighting.specular)
-        return np.asarray(img[2], dtype=np.uint8).reshape(height, width, 4)[:, :, :3]
+        image = np.asarray(img[2], dtype=np.uint8).reshape(height, width, 4)[:, :, :3]
+        return lambda: image
