@@ -122,5 +122,8 @@ class FulcrumPlant:
 
     def link_pose(self, link: str) -> np.ndarray:
         """World pose of a robot link, as PyBullet has it (truth)."""
-        p, R = self.scene.link_frame(self.robot, self.links[link])
-        return homogeneous(R, p)
+        return self.link_poses([link])[0]
+
+    def link_poses(self, links: list[str]) -> list[np.ndarray]:
+        """link_pose of several links, in one call."""
+        return [homogeneous(R, p) for p, R in self.scene.link_frames(self.robot, [self.links[k] for k in links])]

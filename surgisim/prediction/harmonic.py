@@ -85,6 +85,7 @@ class HarmonicPredictor:
         self._component = np.zeros((len(bands), n + 1))
         for c, (lo, hi) in enumerate(zip(ends[:-1], ends[1:])):
             self._component[c, lo:hi:2] = 1.0
+        self._omegas, self._transitions = None, {}    # {h: transition(h)} at the rates _omegas
 
     @property
     def locked(self) -> bool:
@@ -99,9 +100,21 @@ class HarmonicPredictor:
         """Tracked fundamentals (rad/s), one per band."""
         return np.array([t.omega for t in self.trackers])
 
+    def _transition(self, h: float) -> np.ndarray:
+        """transition() at the tracked rates over h s: the last few h's kept until a rate changes
+        (a tracker's estimate, every few samples); the sample period's is asked for every sample."""
+        omegas = self.omegas
+        if not np.array_equal(omegas, self._omegas):
+            self._omegas, self._transitions = omegas, {}
+        if h not in self._transitions:
+            if len(self._transitions) >= 8:
+                del self._transitions[next(iter(self._transitions))]
+            self._transitions[h] = transition(omegas, self.bank.harmonics, h)
+        return self._transitions[h]
+
     def update(self, z: float) -> None:
         """Take the disturbance sample z (m) of the next time step."""
-        self.kf.F = transition(self.omegas, self.bank.harmonics, self.dt)
+        self.kf.F = self._transition(self.dt)
         self.kf.predict()
         x = self.kf.x[:, 0]
         if self._update_trackers:
@@ -113,7 +126,7 @@ class HarmonicPredictor:
     def coast(self) -> None:
         """A time step without a sample (the measurement was lost): the filter's prediction only,
         the trackers' phases running on."""
-        self.kf.F = transition(self.omegas, self.bank.harmonics, self.dt)
+        self.kf.F = self._transition(self.dt)
         self.kf.predict()
         if self._update_trackers:
             for tracker in self.trackers:
@@ -121,7 +134,7 @@ class HarmonicPredictor:
 
     def predict(self, horizon_s: float) -> float:
         """The disturbance (m) predicted horizon_s seconds after the last sample."""
-        x = transition(self.omegas, self.bank.harmonics, horizon_s) @ self.kf.x[:, 0]
+        x = self._transition(horizon_s) @ self.kf.x[:, 0]
         return float(self.kf.H[0] @ x)
 
 

@@ -218,15 +218,17 @@ class Krupa(Loop):
         return believed
 
     # --- the world at an exposure -------------------------------------------------------------
-    def _fibre_rays(self, q: np.ndarray | None = None) -> list:
-        """(origin, unit direction) of each beam in the world (truth): from PyBullet's fibre links
-        as the robot is posed, or from the holder's model at joints q."""
-        poses = (self.plant.link_pose(f) if q is None else self.plant.holder.frame_pose(f, q) for f in FIBRES)
+    def _fibre_rays(self, q: np.ndarray | None = None, poses: list | None = None) -> list:
+        """(origin, unit direction) of each beam in the world (truth): from the fibre links' poses
+        (PyBullet's as the robot is posed, by default), or from the holder's model at joints q."""
+        if poses is None:
+            poses = self.plant.link_poses(FIBRES) if q is None else [self.plant.holder.frame_pose(f, q) for f in FIBRES]
         return [(M[:3, 3] + 5e-4 * M[:3, 2], M[:3, 2]) for M in poses]
 
-    def _cast_fibres(self, level: float) -> list:
-        """Cast and draw the four spots at this brightness; their world points (None: no hit)."""
-        for laser, (origin, direction) in zip(self.lasers, self._fibre_rays()):
+    def _cast_fibres(self, level: float, poses: list) -> list:
+        """Cast and draw the four spots at this brightness from the fibres' poses; their world
+        points (None: no hit)."""
+        for laser, (origin, direction) in zip(self.lasers, self._fibre_rays(poses=poses)):
             laser.set_ray(origin, direction)
         return [None if spot is None else spot.point for spot in cast_lasers(self.lasers, level)]
 
@@ -279,19 +281,20 @@ class Krupa(Loop):
         lit = 1.0 if self.lights_on else 0.0     # a lights-off fault (faults.py) darkens both
         laser_level = lit * on_fraction(t0, t0 + self.exposure_s, cycle, phase, self.exposure_s)
         led_level = lit * on_fraction(t0, t0 + self.exposure_s, cycle, phase + cycle / 2, self.exposure_s)
-        spots = self._cast_fibres(laser_level)
-        wMtip = self.plant.link_pose("tip")
-        leds = [self.plant.link_pose(name) for name in LEDS]
+        poses = self.plant.link_poses(FIBRES + ["tip"] + LEDS)
+        fibres, wMtip, leds = poses[:len(FIBRES)], poses[len(FIBRES)], poses[len(FIBRES) + 1:]
+        spots = self._cast_fibres(laser_level, fibres)
         for led, wMb in zip(self.leds, leds):
             led.show(wMb, led_level)
         centres = np.array([M[:3, 3] for M in leds])
-        points = spots + [f.point for f in self.flashers]
-        px = self._truth_px(points, wMtip)
+        # The lights' true pixels where they are lit (nan where not): the detection scores read them there only.
         radius = self.scenario.lights.led_radius_m
-        return {"laser_level": laser_level, "led_level": led_level, "spots_px": px[:len(spots)],
-                "leds_px": seen_centroid(self.project_truth, wMc, centres, radius, wMtip),
+        return {"laser_level": laser_level, "led_level": led_level,
+                "spots_px": self._truth_px(spots, wMtip) if laser_level > 0 else np.full((len(spots), 2), np.nan),
+                "leds_px": (seen_centroid(self.project_truth, wMc, centres, radius, wMtip) if led_level > 0
+                            else np.full((len(LEDS), 2), np.nan)),
                 "led_centres_px": self.project_truth(wMc, centres), "centre_px": self.true_centre_px(),
-                "depth_m": self.true_depth(wMtip), "flashers_px": px[len(spots):]}
+                "depth_m": self.true_depth(wMtip)}
 
     # --- perception ----------------------------------------------------------------------------
     def process(self, frame: Frame) -> None:

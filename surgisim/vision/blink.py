@@ -76,15 +76,15 @@ class BlinkDetector:
         self._previous.append(grey)
         if len(history) < 2:
             return BlinkDetection(group, None, (), "warming up")
-        g2, g1 = (h.astype(np.int16) for h in history)
-        on = np.clip(grey.astype(np.int16) - g1, 0, 255).astype(np.uint8)
-        was = g2 - g1
+        g2, g1 = history
+        on = cv2.subtract(grey, g1)                   # max(grey - g1, 0): uint8 saturates
         accepted, rejected = [], []
         for b in bright_blobs(on, p.diff_threshold):
             shaped = b.fits(p.min_area_px, p.max_area_px, p.max_elongation)
             reach = int(np.ceil(np.sqrt(b.area / np.pi))) + p.max_motion_px
             u, v = int(round(b.u)), int(round(b.v))
-            window = was[max(v - reach, 0):v + reach + 1, max(u - reach, 0):u + reach + 1]
+            rows, columns = slice(max(v - reach, 0), v + reach + 1), slice(max(u - reach, 0), u + reach + 1)
+            window = g2[rows, columns].astype(np.int16) - g1[rows, columns]   # was it on two frames back
             in_step = window.size > 0 and window.max() > p.diff_threshold
             (accepted if shaped and in_step else rejected).append(b)
         n = GROUP_SIZE[group]

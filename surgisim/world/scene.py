@@ -155,9 +155,13 @@ class Scene:
         Our URDFs put every link's inertial origin at the link frame, so this is the link frame.
         (PyBullet's own "URDF link frame" output is computed in single precision: ~4e-9 m off.)
         """
-        state = self.client.getLinkState(body, link, computeForwardKinematics=True)
-        R = np.array(self.client.getMatrixFromQuaternion(state[1])).reshape(3, 3)
-        return np.array(state[0]), R
+        return self.link_frames(body, [link])[0]
+
+    def link_frames(self, body: int, links: list[int]) -> list[tuple[np.ndarray, np.ndarray]]:
+        """link_frame of several links of a body, in one call."""
+        states = self.client.getLinkStates(body, links, computeForwardKinematics=True)
+        return [(np.array(state[0]), np.array(self.client.getMatrixFromQuaternion(state[1])).reshape(3, 3))
+                for state in states]
 
     # --- sensing ----------------------------------------------------------------------------
     def ray_cast(self, a: np.ndarray, b: np.ndarray):
