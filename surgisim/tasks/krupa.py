@@ -142,9 +142,11 @@ def seen_centroid(project, wMc: np.ndarray, centres: np.ndarray, radius: float, 
     distance = np.linalg.norm(view, axis=1)
     facing = np.sum(np.tile(_SPHERE, (len(centres), 1)) * view, axis=1) / distance
     tip = wMtip[:3, 3]
-    clear = segment_distances(wMc[:3, 3], points, tip, tip - SHAFT_LENGTH * wMtip[:3, 2]) > DRAWN_SHAFT_RADIUS
-    shown = ((facing > 0) & clear).reshape(len(centres), -1)
-    px = project(wMc, points).reshape(len(centres), -1, 2)
+    shown = facing > 0          # and not hidden by the shaft: tested, and projected, where facing only
+    shown[shown] = segment_distances(wMc[:3, 3], points[shown], tip, tip - SHAFT_LENGTH * wMtip[:3, 2]) > DRAWN_SHAFT_RADIUS
+    px = np.zeros((len(points), 2))
+    px[shown] = project(wMc, points[shown])
+    shown, px = shown.reshape(len(centres), -1), px.reshape(len(centres), -1, 2)
     weight = np.where(shown, (facing / distance**2).reshape(shown.shape), 0.0)
     centroid = np.einsum("bk,bkc->bc", weight, np.where(shown[..., None], px, 0.0))
     whole = shown.any(axis=1) & ~(shown & np.isnan(px[..., 0])).any(axis=1)

@@ -68,13 +68,17 @@ class Marker:
         self.scene, self.rgba = scene, np.array(rgba)
         self.body = scene.add_marker(shape, size, rgba)
         self.level = 1.0      # the level its colour is set for (hiding it keeps the colour)
+        self.hidden = False   # posed away by show (add_marker's pose is not)
 
     def show(self, wMb: np.ndarray, level: float) -> None:
         """Place the light at wMb, on for this fraction of the exposure (<= 1e-9: hidden)."""
         if level <= 1e-9:
-            self.scene.set_pose(self.body, _AWAY)
+            if not self.hidden:
+                self.scene.set_pose(self.body, _AWAY)
+                self.hidden = True
         else:
             self.scene.set_pose(self.body, wMb)
+            self.hidden = False
             if level != self.level:
                 scale = self.DIM_FLOOR + (1.0 - self.DIM_FLOOR) * level
                 self.scene.client.changeVisualShape(self.body, -1, rgbaColor=[*(self.rgba[:3] * scale), 1.0])
