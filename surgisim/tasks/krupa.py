@@ -262,11 +262,9 @@ class Krupa(Loop):
         hit = self.scene.ray_cast(M[:3, 3] + 1e-4 * M[:3, 2], M[:3, 3] + 0.5 * M[:3, 2])
         return None if hit is None else float(np.linalg.norm(hit[0] - M[:3, 3]))
 
-    def true_centre_px(self, points: list | None = None) -> np.ndarray:
-        """True image spot centre: the diagonals of the true spots' projections, for the drawn
-        spots or the given world points (truth); nan when a spot is missing or out of view."""
-        if points is None:
-            points = [laser.spot.point if laser.spot else None for laser in self.lasers]
+    def true_centre_px(self, points: list) -> np.ndarray:
+        """True image spot centre: the diagonals of the projections of the spots' world points
+        (truth); nan when a spot is missing (None) or out of view."""
         if any(p is None for p in points):
             return np.full(2, np.nan)
         px = self.project_truth(self.wMc, np.array(points))
@@ -289,13 +287,14 @@ class Krupa(Loop):
         for led, wMb in zip(self.leds, leds):
             led.show(wMb, led_level)
         centres = np.array([M[:3, 3] for M in leds])
-        # The lights' true pixels where they are lit (nan where not): the detection scores read them there only.
+        # The lights' true pixels where they are lit (nan where not): the detection scores read them there only;
+        # the spots' world points (None: absent), for their true centre where one is wanted (true_centre_px).
         radius = self.scenario.lights.led_radius_m
         return {"laser_level": laser_level, "led_level": led_level,
                 "spots_px": self._truth_px(spots, wMtip) if laser_level > 0 else np.full((len(spots), 2), np.nan),
                 "leds_px": (seen_centroid(self.project_truth, wMc, centres, radius, wMtip) if led_level > 0
                             else np.full((len(LEDS), 2), np.nan)),
-                "led_centres_px": self.project_truth(wMc, centres), "centre_px": self.true_centre_px(),
+                "led_centres_px": self.project_truth(wMc, centres), "spots_m": spots,
                 "depth_m": self.true_depth(wMtip)}
 
     # --- perception ----------------------------------------------------------------------------
@@ -378,7 +377,7 @@ class Krupa(Loop):
             out["jw_stable"] = bool(min(margins) > 0)
         laser_frames = [f for f in self.frames if f["group"] == "laser"]
         if laser_frames:   # the last laser frame's: a centre out of view there fails (None), not an earlier frame's
-            centre = laser_frames[-1]["truth"]["centre_px"]
+            centre = self.true_centre_px(laser_frames[-1]["truth"]["spots_m"])
             out["final_error_px"] = None if np.isnan(centre[0]) else float(np.linalg.norm(centre - self.desired_px))
         depth_frames = [f for f in self.frames if f["depth"] is not None and f["truth"]["depth_m"] is not None]
         if depth_frames:

@@ -97,8 +97,9 @@ class KrupaRecorder(SceneRecording):
         if detection.group == "laser":
             if record["centre"] is not None:
                 rec.log("plots/centre_error/measured", rr.Scalars(float(np.linalg.norm(record["centre"] - sim.desired_px))))
-            if not np.isnan(truth["centre_px"][0]):
-                rec.log("plots/centre_error/true", rr.Scalars(float(np.linalg.norm(truth["centre_px"] - sim.desired_px))))
+            centre = sim.true_centre_px(truth["spots_m"])
+            if not np.isnan(centre[0]):
+                rec.log("plots/centre_error/true", rr.Scalars(float(np.linalg.norm(centre - sim.desired_px))))
             rays = [[laser.origin, laser.spot.point] for laser in sim.lasers if laser.spot is not None]
             rec.log("world/laser/beams", rr.LineStrips3D(rays, radii=0.0003, colors=[0, 255, 0]))
         else:
