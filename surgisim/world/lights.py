@@ -5,7 +5,8 @@ A laser is a ray (world frame, metres): fixed in space, or a fibre on the instru
 where the ray first hits a collidable body (the organ, or the cavity wall around it), found by
 ray cast, and is drawn as a flat bright disc on the tangent plane there, lifted just enough (ray
 casts under its rim) that the curved tissue does not hide part of it. The spot's ground truth is that disc's centre, which
-lies within the lift (a fraction of a millimetre) of the surface point. Distractors are bright
+lies within the lift (a fraction of a millimetre) of the surface point; a laser that is off draws
+no spot, its rim is not cast, and its truth is the surface point lifted by the clearance alone. Distractors are bright
 shapes that a plain threshold would pick too: a specular streak is long and thin (a shape test
 rejects it); a pale patch is static and a flasher keeps its own clock (the blink filter rejects
 them).
@@ -63,6 +64,7 @@ class Marker:
     """
 
     DIM_FLOOR = 0.4
+    HIDDEN = 1e-9         # a level at or below this hides the light
 
     def __init__(self, scene: Scene, shape: str, size: tuple, rgba: tuple):
         self.scene, self.rgba = scene, np.array(rgba)
@@ -71,8 +73,8 @@ class Marker:
         self.hidden = False   # posed away by show (add_marker's pose is not)
 
     def show(self, wMb: np.ndarray, level: float) -> None:
-        """Place the light at wMb, on for this fraction of the exposure (<= 1e-9: hidden)."""
-        if level <= 1e-9:
+        """Place the light at wMb, on for this fraction of the exposure (<= HIDDEN: hidden)."""
+        if level <= self.HIDDEN:
             if not self.hidden:
                 self.scene.set_pose(self.body, _AWAY)
                 self.hidden = True
@@ -117,7 +119,8 @@ class LaserPointer:
     def update(self, level: float = 1.0) -> LaserSpot | None:
         """Ray-cast the beam (1 m long) and draw the spot at this brightness (0: laser off).
 
-        Returns where the beam lands (truth, also while off), or None if it hits nothing.
+        Returns the spot's centre (truth; while off, where it would be drawn on the surface but
+        for the rim's lift, a fraction of a millimetre), or None if the beam hits nothing.
         """
         return cast_lasers([self], level)[0]
 
@@ -130,7 +133,8 @@ def cast_lasers(lasers: list[LaserPointer], level: float) -> list[LaserSpot | No
                                            np.array([laser.origin + laser.direction for laser in lasers]))
     hit = [k for k in range(len(lasers)) if not np.isnan(points[k, 0])]
     flat = [surface_frame(points[k], normals[k], lasers[k].direction, 0.0) for k in hit]
-    lifts = clearing_lifts(scene, flat, [lasers[k].radius for k in hit]) if hit else []
+    drawn = level > Marker.HIDDEN    # an unlit spot is not drawn: lifted by the clearance alone
+    lifts = clearing_lifts(scene, flat, [lasers[k].radius for k in hit]) if drawn else [CLEARANCE] * len(hit)
     poses = [None] * len(lasers)
     for k, wMs, lift in zip(hit, flat, lifts):
         wMs[:3, 3] += lift * wMs[:3, 2]              # surface_frame's lift, on the frame made flat
