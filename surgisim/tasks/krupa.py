@@ -153,6 +153,12 @@ def seen_centroid(project, wMc: np.ndarray, centres: np.ndarray, radius: float, 
     return np.where(whole[:, None], centroid / np.maximum(weight.sum(axis=1), 1e-300)[:, None], np.nan)
 
 
+def beam_rays(fibre_poses: list) -> list:
+    """(origin, unit direction) of the beam of each fibre's pose (world): along its z, from half a
+    millimetre ahead of the fibre's face."""
+    return [(M[:3, 3] + 5e-4 * M[:3, 2], M[:3, 2]) for M in fibre_poses]
+
+
 def segment_distances(a0: np.ndarray, a1: np.ndarray, b0: np.ndarray, b1: np.ndarray) -> np.ndarray:
     """Smallest distance (m) between each segment a0-a1[i] (a1: (n, 3)) and the segment b0-b1,
     exact (Ericson, "Real-Time Collision Detection", 5.1.9: the closest points of the lines,
@@ -220,17 +226,16 @@ class Krupa(Loop):
         return believed
 
     # --- the world at an exposure -------------------------------------------------------------
-    def _fibre_rays(self, q: np.ndarray | None = None, poses: list | None = None) -> list:
-        """(origin, unit direction) of each beam in the world (truth): from the fibre links' poses
-        (PyBullet's as the robot is posed, by default), or from the holder's model at joints q."""
-        if poses is None:
-            poses = self.plant.link_poses(FIBRES) if q is None else [self.plant.holder.frame_pose(f, q) for f in FIBRES]
-        return [(M[:3, 3] + 5e-4 * M[:3, 2], M[:3, 2]) for M in poses]
+    def _fibre_rays(self, q: np.ndarray | None = None) -> list:
+        """(origin, unit direction) of each beam in the world (truth): from PyBullet's fibre links
+        as the robot is posed, or from the holder's model at joints q."""
+        return beam_rays(self.plant.link_poses(FIBRES) if q is None
+                         else [self.plant.holder.frame_pose(f, q) for f in FIBRES])
 
     def _cast_fibres(self, level: float, poses: list) -> list:
         """Cast and draw the four spots at this brightness from the fibres' poses; their world
         points (None: no hit)."""
-        for laser, (origin, direction) in zip(self.lasers, self._fibre_rays(poses=poses)):
+        for laser, (origin, direction) in zip(self.lasers, beam_rays(poses)):
             laser.set_ray(origin, direction)
         return [None if spot is None else spot.point for spot in cast_lasers(self.lasers, level)]
 
