@@ -14,6 +14,16 @@ def test_laser_spot_in_the_scenario_renders_where_k_projects_it(make_sim):
     assert np.linalg.norm(det.spot.uv - sim.true_spot_px(wMc)) < 0.5
 
 
+def test_a_laser_that_misses_the_tissue_has_no_spot_lit_or_not(make_sim):
+    """Aimed away from the phantom, the beam hits nothing: no spot, lit or off, and none drawn."""
+    from surgisim.world.lights import LaserPointer
+
+    sim = make_sim("laparoscope_centering", "camera.noise_std=0")
+    laser = LaserPointer(sim.scene, [0.0, 0.0, 0.5], [0.0, 0.0, 2.0], 0.001)
+    assert laser.update(1.0) is None and laser.update(0.0) is None
+    assert sim.scene.client.getBasePositionAndOrientation(laser.marker.body)[0][2] < -5   # posed away
+
+
 def test_frames_reach_vision_after_the_latency(make_sim):
     sim = make_sim("laparoscope_centering", "camera.latency_s=0.04", "camera.rate_hz=50")
     arrivals = []

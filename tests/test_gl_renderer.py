@@ -6,6 +6,7 @@ GL renders and runs are bit-identical run after run, in one process and in two; 
 and read back later is the frame of the world when it started; auto falls back
 to tiny where no EGL context can be made, an explicit gl there is a one-line error. The GL tests
 skip, saying why, without an EGL context."""
+import ctypes
 import gc
 import json
 import math
@@ -193,19 +194,32 @@ def test_gl_renders_and_runs_are_bit_identical(make_sim):
     assert runs[0]["frames"] > 20 and runs[0]["initial_error_px"] > 80 and runs[0]["renderer"] == "gl"
 
 
-def test_a_started_gl_frame_read_late_shows_the_world_when_started(make_sim):
-    """A frame started, then the camera moved and the next frame started, reads back as the frame
-    rendered at once (its draws were taken when it started), and the next as its own."""
+def test_a_started_gl_frame_read_late_shows_the_world_when_started():
+    """A frame started, then the organ and the camera moved and the next frame started, reads
+    back as the frame rendered at once (its draws were taken when it started), and the next as
+    its own; a frame in flight when the scene closes keeps its image. The draws are flushed to
+    the rasterizer thread by a real glFlush, not the fallback."""
     renderer_or_skip("gl")
-    sim = make_sim("laparoscope_centering", 'camera.renderer="gl"')
-    wMc = sim.camera_pose()
-    moved = wMc @ homogeneous(rpy_matrix([0.1, 0.0, 0.0]), [0.0, 0.0, 0.01])
-    now, then = sim.render(wMc), sim.render(moved)
-    assert np.abs(now.astype(int) - then).mean() > 5          # the two poses differ in the image
-    first = sim.start_render(wMc)
-    second = sim.start_render(moved)
-    assert np.array_equal(second(), then) and np.array_equal(first(), now)
-    assert first() is first()
+    assert isinstance(gl_renderer._CONTEXT["flush"], ctypes._CFuncPtr)
+    sim = make_simulation(load("laparoscope_centering", ('camera.renderer="gl"',)))
+    try:
+        wMc = sim.camera_pose()
+        moved = wMc @ homogeneous(rpy_matrix([0.1, 0.0, 0.0]), [0.0, 0.0, 0.01])
+        organ_moved = sim.wMo @ homogeneous(np.eye(3), [0.01, 0.0, 0.0])
+        now = sim.render(wMc)
+        sim.scene.set_pose(sim.organ_body, organ_moved)
+        then = sim.render(moved)
+        assert np.abs(now.astype(int) - then).mean() > 5          # the two worlds differ in the image
+        sim.scene.set_pose(sim.organ_body, sim.wMo)
+        first = sim.start_render(wMc)
+        sim.scene.set_pose(sim.organ_body, organ_moved)
+        second = sim.start_render(moved)
+        assert np.array_equal(second(), then) and np.array_equal(first(), now)
+        assert first() is first()
+        last = sim.start_render(moved)
+    finally:
+        sim.close()
+    assert np.array_equal(last(), then)
 
 
 def test_gl_runs_in_two_processes_give_the_same_metrics(tmp_path):

@@ -47,7 +47,7 @@ class Frame:
 
 
 class Acquisition:
-    """Noise, then a delivery queue ordered by exposure time."""
+    """A delivery queue ordered by exposure time; each frame's noise added as it is delivered."""
 
     def __init__(self, latency_steps: int, noise_std: float, rng: np.random.Generator,
                  timestamp_jitter_s: float, stamp_rng: np.random.Generator):

@@ -101,14 +101,16 @@ class HarmonicPredictor:
         return np.array([t.omega for t in self.trackers])
 
     def _transition(self, h: float) -> np.ndarray:
-        """transition() at the tracked rates over h s: the last few h's kept until a rate changes
-        (a tracker's estimate, every few samples); the sample period's is asked for every sample."""
+        """transition() at the tracked rates over h s, kept until a rate changes (a tracker's
+        estimate, every few samples): the sample period's (asked for every sample) and the last
+        few other h's."""
         omegas = self.omegas
         if not np.array_equal(omegas, self._omegas):
             self._omegas, self._transitions = omegas, {}
         if h not in self._transitions:
-            if len(self._transitions) >= 8:
-                del self._transitions[next(iter(self._transitions))]
+            others = [k for k in self._transitions if k != self.dt]
+            if len(others) >= 8:
+                del self._transitions[others[0]]
             self._transitions[h] = transition(omegas, self.bank.harmonics, h)
         return self._transitions[h]
 

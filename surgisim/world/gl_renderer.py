@@ -404,7 +404,10 @@ class GLRenderer:
         self._in_flight = None             # the started frame's read, until it is read
 
     def release(self) -> None:
-        """Free the GPU objects of this scene (the context stays for the process)."""
+        """Free the GPU objects of this scene (the context stays for the process), the frame in
+        flight read first (a frame queued for delivery keeps its image)."""
+        if self._in_flight is not None:
+            self._in_flight()
         for draw in self.draws:
             for vao in draw.vaos.values():
                 vao.release()

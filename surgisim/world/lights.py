@@ -70,7 +70,7 @@ class Marker:
         self.scene, self.rgba = scene, np.array(rgba)
         self.body = scene.add_marker(shape, size, rgba)
         self.level = 1.0      # the level its colour is set for (hiding it keeps the colour)
-        self.hidden = False   # posed away by show (add_marker's pose is not)
+        self.hidden = False   # show posed it away (only show poses a light: it is not posed away twice)
 
     def show(self, wMb: np.ndarray, level: float) -> None:
         """Place the light at wMb, on for this fraction of the exposure (<= HIDDEN: hidden)."""
@@ -89,7 +89,8 @@ class Marker:
 
 @dataclass(frozen=True)
 class LaserSpot:
-    """The drawn spot's centre in the world (m): the spot's ground truth."""
+    """The spot's centre in the world (m), its ground truth: the drawn disc's; for a laser that is
+    off (no disc drawn), the surface point lifted by CLEARANCE."""
 
     point: np.ndarray
 
@@ -134,7 +135,7 @@ def cast_lasers(lasers: list[LaserPointer], level: float) -> list[LaserSpot | No
     hit = [k for k in range(len(lasers)) if not np.isnan(points[k, 0])]
     flat = [surface_frame(points[k], normals[k], lasers[k].direction, 0.0) for k in hit]
     drawn = level > Marker.HIDDEN    # an unlit spot is not drawn: lifted by the clearance alone
-    lifts = clearing_lifts(scene, flat, [lasers[k].radius for k in hit]) if drawn else [CLEARANCE] * len(hit)
+    lifts = clearing_lifts(scene, flat, [lasers[k].radius for k in hit]) if drawn and hit else [CLEARANCE] * len(hit)
     poses = [None] * len(lasers)
     for k, wMs, lift in zip(hit, flat, lifts):
         wMs[:3, 3] += lift * wMs[:3, 2]              # surface_frame's lift, on the frame made flat
