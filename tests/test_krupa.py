@@ -127,10 +127,9 @@ def test_the_leds_are_found_off_their_centres_projections_along_the_shaft(krupa_
     for f in sim.frames[2:]:
         if f["group"] == "led" and f["detection"].features is not None:
             found = np.array(f["detection"].features)
-            for key, offsets in (("led_centres_px", off_centre), ("leds_px", off_seen)):
-                truth = f["truth"][key]
+            centres = sim.project_truth(f["truth"]["wMc"], f["truth"]["led_centres_m"])
+            for truth, offsets in ((centres, off_centre), (f["truth"]["leds_px"], off_seen)):
                 offsets.append(found[np.linalg.norm(found[:, None] - truth[None], axis=2).argmin(axis=0)] - truth)
-    centres = f["truth"]["led_centres_px"]
     sim.close()
     off_centre, off_seen = np.mean(off_centre, axis=0), np.mean(off_seen, axis=0)  # per LED, the noise averaged
     line = (centres[-1] - centres[0]) / np.linalg.norm(centres[-1] - centres[0])

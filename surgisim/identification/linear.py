@@ -114,11 +114,10 @@ def fit(commands: np.ndarray, encoders: np.ndarray, period_s: float, max_delay: 
     v = np.diff(q, axis=0) / period_s
     if len(v) < 10 * (2 * MAX_ORDER + max_delay + 2):
         return None
-    best = None
+    best, rates = None, len(v)
     for n in range(2, MAX_ORDER + 1):
         for d in range(1, max_delay + 2):
             model, sse = _fit_axes(v, u, n, d, period_s)
-            rates = len(v)
             mdl = sum(rates * np.log(max(e / rates, 1e-300)) for e in sse) + (2 * n + 1) * u.shape[1] * np.log(rates)
             if best is None or mdl < best[0]:
                 best = (mdl, model)

@@ -102,17 +102,17 @@ class HarmonicPredictor:
 
     def _transition(self, h: float) -> np.ndarray:
         """transition() at the tracked rates over h s, kept until a rate changes (a tracker's
-        estimate, every few samples): the sample period's (asked for every sample) and the last
-        few other h's."""
+        estimate, every few samples) for the sample period (asked for every sample) and the first
+        few other h's asked for (a law's fixed lead; horizons that vary are made each time)."""
         omegas = self.omegas
         if not np.array_equal(omegas, self._omegas):
             self._omegas, self._transitions = omegas, {}
-        if h not in self._transitions:
-            others = [k for k in self._transitions if k != self.dt]
-            if len(others) >= 8:
-                del self._transitions[others[0]]
-            self._transitions[h] = transition(omegas, self.bank.harmonics, h)
-        return self._transitions[h]
+        F = self._transitions.get(h)
+        if F is None:
+            F = transition(omegas, self.bank.harmonics, h)
+            if h == self.dt or len(self._transitions) < 8:
+                self._transitions[h] = F
+        return F
 
     def update(self, z: float) -> None:
         """Take the disturbance sample z (m) of the next time step."""

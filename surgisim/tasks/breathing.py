@@ -133,7 +133,7 @@ class Breathing(Loop):
         Jc, _ = self.model.jacobians(self.q_ref)
         self.J = (interaction_pixel(self.desired_px, ctl.depth_m, calibration) @ Jc)[:, INPUTS]   # the model's
         self.J_source = "model"
-        self.excited: list = []         # per frame before the take-over: (pitch, yaw encoders, mark px or nan)
+        self.excited_q: list = []       # per frame before the take-over: pitch and yaw as the encoders read them
         self.compensator: Compensator | None = None
         self.identified = None          # the loop's DriveModel, identified after the excitation
         if ctl.loop_model == "identified":
@@ -157,8 +157,9 @@ class Breathing(Loop):
                                                          sc.robot.encoder_resolution, believed)
         self.lead_s = delay_s + lag_s
         if ctl.loop_model == "identified" and ctl.jacobian == "identified":
-            q, px = (np.reshape([e[k] for e in self.excited], (-1, 2)) for k in (0, 1))
-            J = fit_jacobian(q, px, np.asarray(sc.robot.encoder_resolution)[INPUTS])
+            J = fit_jacobian(np.reshape(self.excited_q, (-1, 2)),       # the marks measured at those frames
+                             np.reshape(self.measured_px[:len(self.excited_q)], (-1, 2)),
+                             np.asarray(sc.robot.encoder_resolution)[INPUTS])
             if J is not None:
                 self.J, self.J_source = J, "identified"
         dt = 1.0 / sc.camera.rate_hz
@@ -183,7 +184,7 @@ class Breathing(Loop):
         self.inform_controller()
         self.measured_px.append(blob.uv if blob is not None else np.full(2, np.nan))
         if self.compensator is None:
-            self.excited.append((frame.encoders[INPUTS], self.measured_px[-1]))
+            self.excited_q.append(frame.encoders[INPUTS])
         self.true_px.append(frame.truth["mark_px"])
 
     def command(self) -> np.ndarray:

@@ -293,13 +293,13 @@ class Krupa(Loop):
             led.show(wMb, led_level)
         centres = np.array([M[:3, 3] for M in leds])
         # The lights' true pixels where they are lit (nan where not): the detection scores read them there only;
-        # the spots' world points (None: absent), for their true centre where one is wanted (true_centre_px).
+        # the spots' (None: absent) and LEDs' world points, projected where wanted (true_centre_px, the tests).
         radius = self.scenario.lights.led_radius_m
         return {"laser_level": laser_level, "led_level": led_level,
                 "spots_px": self._truth_px(spots, wMtip) if laser_level > 0 else np.full((len(spots), 2), np.nan),
                 "leds_px": (seen_centroid(self.project_truth, wMc, centres, radius, wMtip) if led_level > 0
                             else np.full((len(LEDS), 2), np.nan)),
-                "led_centres_px": self.project_truth(wMc, centres), "spots_m": spots,
+                "led_centres_m": centres, "spots_m": spots,
                 "depth_m": self.true_depth(wMtip)}
 
     # --- perception ----------------------------------------------------------------------------
