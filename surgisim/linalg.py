@@ -31,6 +31,12 @@ def norm3(v: np.ndarray) -> float:
     return math.sqrt(v @ v)
 
 
+def dot_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The dot products of a's and b's last axes, the leading axes broadcast (einsum: one pass,
+    where np.sum(a * b, axis=-1) makes the product array first)."""
+    return np.einsum("...k,...k->...", a, b)
+
+
 def frame(x, y, z, origin) -> np.ndarray:
     """4x4 transform whose rotation has columns x, y, z, its translation origin (homogeneous
     without np.column_stack's overhead)."""

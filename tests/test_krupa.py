@@ -37,9 +37,9 @@ def test_open_loop_jw_is_within_10_percent_of_the_true_jacobian(krupa_run):
 
 def test_the_instrument_starts_out_of_view_and_ends_in_view(krupa_run):
     sim, _ = krupa_run
-    first_led_frame, last_led_frame = sim.frames[1], [f for f in sim.frames if f["group"] == "led"][-1]
-    assert np.isnan(first_led_frame["truth"]["leds_px"]).all()
-    assert not np.isnan(last_led_frame["truth"]["leds_px"]).any()
+    first_led_frame, last_led_frame = sim.true_leds_px([sim.frames[1], [f for f in sim.frames if f["group"] == "led"][-1]])
+    assert np.isnan(first_led_frame).all()
+    assert not np.isnan(last_led_frame).any()
 
 
 def test_distractors_are_never_reported(krupa_run):
@@ -49,10 +49,10 @@ def test_distractors_are_never_reported(krupa_run):
     distractors = [sim.project_truth(sim.wMc, p) for p in sim.distractor_points]
     assert len(distractors) == 3 and not np.isnan(distractors).any()
     reported = 0
-    for f in sim.frames:
+    for f, leds_px in zip(sim.frames, sim.true_leds_px(sim.frames)):
         if f["detection"].features is None:
             continue
-        truth = np.vstack([f["truth"]["spots_px"], f["truth"]["leds_px"]])
+        truth = np.vstack([f["truth"]["spots_px"], leds_px])
         for p in f["detection"].features:
             reported += 1
             if min(np.linalg.norm(p - d) for d in distractors) < 4.0:
@@ -124,11 +124,11 @@ def test_the_leds_are_found_off_their_centres_projections_along_the_shaft(krupa_
     sim = held_still(done, 20.0)
     sim.run(0.3)
     off_centre, off_seen = [], []
-    for f in sim.frames[2:]:
+    for f, leds_px in zip(sim.frames[2:], sim.true_leds_px(sim.frames[2:])):
         if f["group"] == "led" and f["detection"].features is not None:
             found = np.array(f["detection"].features)
             centres = sim.project_truth(f["truth"]["wMc"], f["truth"]["led_centres_m"])
-            for truth, offsets in ((centres, off_centre), (f["truth"]["leds_px"], off_seen)):
+            for truth, offsets in ((centres, off_centre), (leds_px, off_seen)):
                 offsets.append(found[np.linalg.norm(found[:, None] - truth[None], axis=2).argmin(axis=0)] - truth)
     sim.close()
     off_centre, off_seen = np.mean(off_centre, axis=0), np.mean(off_seen, axis=0)  # per LED, the noise averaged
@@ -267,3 +267,21 @@ def test_a_hidden_spot_is_carried_from_the_last_group_for_carry_frames_only():
                 errors.append(np.linalg.norm(det.features - now[2], axis=1).min())
     assert statuses == ["found"] * 3 + ["carried"] * 3 + ["lost"] * 3 + ["found"] * 4, statuses
     assert max(errors) < 0.3, errors
+
+
+def test_the_leds_truth_is_the_same_frame_by_frame_and_all_frames_at_once():
+    """seen_centroid over a stack of frames (how true_leds_px scores a run) gives each frame's own
+    pixels: camera, balls on the shaft and tip moved from frame to frame, some balls out of view."""
+    from surgisim.camera.model import Intrinsics
+    from surgisim.tasks.krupa import look_at, seen_centroid
+
+    rng = np.random.default_rng(5)
+    intrinsics = Intrinsics(400.0, 400.0, 159.5, 119.5, 320, 240)
+    wMc = np.array([look_at(rng.normal(0, 0.01, 3) + [0, 0, 0.2], rng.normal(0, 0.02, 3)) for _ in range(12)])
+    tips = rng.normal(0, 0.02, (12, 3)) + [0.0, 0.0, 0.06]     # the shaft coming in from the side
+    wMtip = np.array([look_at(tip, tip + [1.0, rng.normal(0, 0.3), -0.3]) for tip in tips])
+    centres = wMtip[:, None, :3, 3] - np.array([0.01, 0.02, 0.03])[None, :, None] * wMtip[:, None, :3, 2]
+    stacked = seen_centroid(intrinsics, wMc, centres, 0.005, wMtip)    # balls larger than the shaft
+    single = np.array([seen_centroid(intrinsics, *frame, 0.005, tip) for *frame, tip in zip(wMc, centres, wMtip)])
+    assert np.isfinite(stacked).any() and np.isnan(stacked).any()
+    np.testing.assert_allclose(stacked, single, rtol=0, atol=1e-9)

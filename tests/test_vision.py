@@ -75,3 +75,21 @@ def test_the_ring_median_is_numpys_to_the_bit():
     for n in list(range(1, 12)) + [40, 41, 97]:
         for values in (rng.integers(0, 256, n).astype(float), rng.normal(100.0, 30.0, n)):
             assert _median(values) == np.median(values), values
+
+
+def test_blobs_come_in_the_whole_images_labelling_order():
+    """bright_blobs labels only the box around the bright pixels (at an even corner): the regions,
+    their order and their clipping are those of labelling the whole image, bright pixels at odd
+    and even offsets and on the borders."""
+    rng = np.random.default_rng(4)
+    for _ in range(300):
+        grey = np.zeros((int(rng.integers(5, 40)), int(rng.integers(5, 40))), np.uint8)
+        for _ in range(int(rng.integers(1, 6))):
+            v, u = int(rng.integers(0, grey.shape[0])), int(rng.integers(0, grey.shape[1]))
+            grey[v:v + int(rng.integers(1, 4)), u:u + int(rng.integers(1, 4))] = 255
+        n, _, stats, _ = cv2.connectedComponentsWithStats((grey > 100).astype(np.uint8), connectivity=8)
+        blobs = bright_blobs(grey, 100)
+        assert [b.area for b in blobs] == stats[1:, 4].tolist()
+        for b, (x, y, w, h, _) in zip(blobs, stats[1:]):
+            assert x - 0.5 <= b.u <= x + w - 0.5 and y - 0.5 <= b.v <= y + h - 0.5
+            assert b.clipped == (x == 0 or y == 0 or x + w == grey.shape[1] or y + h == grey.shape[0])

@@ -100,7 +100,7 @@ class Alignment(Loop):
         tip = self.plant.link_pose("tip")
         self.marker.show(tip, 1.0)
         features = {name: self.project_truth(wMc, p) for name, p in self.landmarks.items()}
-        marker = seen_centroid(self.project_truth, wMc, tip[None, :3, 3], self.scenario.marks.marker_radius_m, tip)[0]
+        marker = seen_centroid(self.intrinsics, wMc, tip[None, :3, 3], self.scenario.marks.marker_radius_m, tip)[0]
         return {"features_px": {"marker": marker, **features}}
 
     def process(self, frame: Frame) -> None:

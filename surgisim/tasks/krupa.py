@@ -19,7 +19,7 @@ from surgisim.control.krupa import KrupaController, KrupaLaw, KrupaParams, Measu
 from surgisim.errors import ScenarioError
 from surgisim.parts import Measurement as PartsMeasurement
 from surgisim.fields import integer, num, vector
-from surgisim.linalg import cross3, homogeneous
+from surgisim.linalg import cross3, dot_rows, homogeneous
 from surgisim.runner import Loop
 from surgisim.sections import Calibration, Faults, FixedCamera, Instrument, Phantom, Run, Task, Timing
 from surgisim.vision.blink import BlinkDetector, BlinkParams
@@ -113,6 +113,7 @@ SHAFT_LENGTH = 0.3      # m
 # Bullet's margin), m: a ball on its axis shows only if it is larger.
 DRAWN_SHAFT_RADIUS = SHAFT_RADIUS + HULL_MARGIN
 MATCH_PX = 2.0            # a reported feature within this of a true one is a true positive
+LED_CHUNK = 128           # frames whose LED truth is computed at once (~40 MB of temporaries)
 _FD_STEP = 1e-3           # rad, finite-difference step of the true J_w
 
 
@@ -130,27 +131,32 @@ _SPHERE = np.column_stack([np.sqrt(1 - (1 - 2 * _K / 600) ** 2) * np.cos(np.pi *
                            np.sqrt(1 - (1 - 2 * _K / 600) ** 2) * np.sin(np.pi * (1 + 5**0.5) * _K), 1 - 2 * _K / 600])
 
 
-def seen_centroid(project, wMc: np.ndarray, centres: np.ndarray, radius: float, wMtip: np.ndarray) -> np.ndarray:
+def seen_centroid(intrinsics, wMc: np.ndarray, centres: np.ndarray, radius: float, wMtip: np.ndarray) -> np.ndarray:
     """Where balls of radius (m) about centres (n, 3; world) on the instrument's shaft show in the
-    image of the camera at wMc (px, (n, 2); truth): for each, the centroid of its surface points
-    that face the camera and that the drawn shaft (from the tip wMtip back SHAFT_LENGTH) does not
-    hide, each weighted by the solid angle it shows (cos / distance^2), through project (world
-    points -> px, nan out of view); nan for a ball that does not show wholly in view. Not its
-    centre's projection: the shaft hides part of it."""
-    points = (np.asarray(centres, dtype=float)[:, None, :] + radius * _SPHERE).reshape(-1, 3)
-    view = wMc[:3, 3] - points
-    distance = np.linalg.norm(view, axis=1)
-    facing = np.sum(np.tile(_SPHERE, (len(centres), 1)) * view, axis=1) / distance
-    tip = wMtip[:3, 3]
-    shown = facing > 0          # and not hidden by the shaft: tested, and projected, where facing only
-    shown[shown] = segment_distances(wMc[:3, 3], points[shown], tip, tip - SHAFT_LENGTH * wMtip[:3, 2]) > DRAWN_SHAFT_RADIUS
-    px = np.zeros((len(points), 2))
-    px[shown] = project(wMc, points[shown])
-    shown, px = shown.reshape(len(centres), -1), px.reshape(len(centres), -1, 2)
-    weight = np.where(shown, (facing / distance**2).reshape(shown.shape), 0.0)
-    centroid = np.einsum("bk,bkc->bc", weight, np.where(shown[..., None], px, 0.0))
-    whole = shown.any(axis=1) & ~(shown & np.isnan(px[..., 0])).any(axis=1)
-    return np.where(whole[:, None], centroid / np.maximum(weight.sum(axis=1), 1e-300)[:, None], np.nan)
+    image of the true camera (intrinsics, at wMc) (px, (n, 2); truth): for each, the centroid of
+    the projections of its surface points that face the camera and that the drawn shaft (from
+    the tip wMtip back SHAFT_LENGTH) does not hide, each weighted by the solid angle it shows
+    (cos / distance^2); nan for a ball that does not show wholly in view. Not its centre's
+    projection: the shaft hides part of it. Frames at once: wMc and wMtip (..., 4, 4), centres
+    (..., n, 3), pixels (..., n, 2)."""
+    eye, tip = wMc[..., None, None, :3, 3], wMtip[..., None, None, :3, 3]          # (..., 1, 1, 3)
+    points = np.asarray(centres, dtype=float)[..., :, None, :] + radius * _SPHERE  # (..., n, 600, 3)
+    view = eye - points
+    distance = np.sqrt(dot_rows(view, view))
+    facing = dot_rows(_SPHERE, view) / distance
+    shown = facing > 0          # and not hidden by the shaft: tested where facing only
+    end = tip - SHAFT_LENGTH * wMtip[..., None, None, :3, 2]
+    shown[shown] = segment_distances(np.broadcast_to(eye, points.shape)[shown], points[shown],
+                                     np.broadcast_to(tip, points.shape)[shown],
+                                     np.broadcast_to(end, points.shape)[shown]) > DRAWN_SHAFT_RADIUS
+    cP = ((points - eye).reshape(*points.shape[:-3], -1, 3) @ wMc[..., :3, :3]).reshape(points.shape)  # camera frame
+    front = cP[..., 2] > 0
+    px = intrinsics.project(np.where(front[..., None], cP, 1.0))
+    in_view = front & intrinsics.contains(px)
+    weight = np.where(shown, facing / distance**2, 0.0)
+    centroid = np.einsum("...p,...pc->...c", weight, np.where(shown[..., None], px, 0.0))
+    whole = shown.any(axis=-1) & ~(shown & ~in_view).any(axis=-1)
+    return np.where(whole[..., None], centroid / np.maximum(weight.sum(axis=-1), 1e-300)[..., None], np.nan)
 
 
 def beam_rays(fibre_poses: list) -> list:
@@ -160,18 +166,18 @@ def beam_rays(fibre_poses: list) -> list:
 
 
 def segment_distances(a0: np.ndarray, a1: np.ndarray, b0: np.ndarray, b1: np.ndarray) -> np.ndarray:
-    """Smallest distance (m) between each segment a0-a1[i] (a1: (n, 3)) and the segment b0-b1,
-    exact (Ericson, "Real-Time Collision Detection", 5.1.9: the closest points of the lines,
-    clamped to the segments)."""
+    """Smallest distance (m) between segments a0-a1 and b0-b1, points (..., 3) broadcast against
+    each other (one segment b0-b1 against many a0-a1, say), exact (Ericson, "Real-Time Collision
+    Detection", 5.1.9: the closest points of the lines, clamped to the segments)."""
     u, v, w = a1 - a0, b1 - b0, a0 - b0
-    a, b, c = np.sum(u * u, axis=1), u @ v, v @ v
-    d, e = u @ w, w @ v
+    a, b, c, d, e = dot_rows(u, u), dot_rows(u, v), dot_rows(v, v), dot_rows(u, w), dot_rows(w, v)
     det = a * c - b * b
     s = np.where(det > 1e-18 * a * c, np.clip((b * e - c * d) / np.where(det > 0, det, 1.0), 0.0, 1.0), 0.0)
     t = (b * s + e) / c
     s = np.where(t < 0, np.clip(-d / a, 0.0, 1.0), np.where(t > 1, np.clip((b - d) / a, 0.0, 1.0), s))
     t = np.clip(t, 0.0, 1.0)
-    return np.linalg.norm(w + s[:, None] * u - t[:, None] * v, axis=1)
+    gap = w + s[..., None] * u - t[..., None] * v
+    return np.sqrt(dot_rows(gap, gap))
 
 
 class Krupa(Loop):
@@ -278,6 +284,19 @@ class Krupa(Loop):
         centre = spot_centre(px)
         return np.full(2, np.nan) if centre is None else centre
 
+    def true_leds_px(self, frames: list) -> np.ndarray:
+        """The LEDs' true pixels (len(frames), 3, 2) in each exposed frame's truth where they were
+        lit (seen_centroid), nan where not; all frames at once, in chunks of LED_CHUNK."""
+        px = np.full((len(frames), len(LEDS), 2), np.nan)
+        lit = np.flatnonzero([f["truth"]["led_level"] > 0 for f in frames])
+        for start in range(0, len(lit), LED_CHUNK):
+            chunk = lit[start:start + LED_CHUNK]
+            truth = [frames[k]["truth"] for k in chunk]
+            px[chunk] = seen_centroid(self.intrinsics, np.array([t["wMc"] for t in truth]),
+                                      np.array([t["led_centres_m"] for t in truth]), self.scenario.lights.led_radius_m,
+                                      np.array([t["wMtip"] for t in truth]))
+        return px
+
     def prepare_exposure(self, wMc: np.ndarray) -> dict:
         t0 = self.t
         # Each light fires for one exposure time per blink: lasers at the start of even blink
@@ -291,15 +310,12 @@ class Krupa(Loop):
         spots = self._cast_fibres(laser_level, fibres)
         for led, wMb in zip(self.leds, leds):
             led.show(wMb, led_level)
-        centres = np.array([M[:3, 3] for M in leds])
-        # The lights' true pixels where they are lit (nan where not): the detection scores read them there only;
-        # the spots' (None: absent) and LEDs' world points, projected where wanted (true_centre_px, the tests).
-        radius = self.scenario.lights.led_radius_m
+        # The spots' true pixels where they are lit (nan where not: the detection scores read them
+        # there only); the spots' (None: absent) and LEDs' world points and the tip's pose, for the
+        # pixels computed where they are read (true_centre_px, true_leds_px).
         return {"laser_level": laser_level, "led_level": led_level,
                 "spots_px": self._truth_px(spots, wMtip) if laser_level > 0 else np.full((len(spots), 2), np.nan),
-                "leds_px": (seen_centroid(self.project_truth, wMc, centres, radius, wMtip) if led_level > 0
-                            else np.full((len(LEDS), 2), np.nan)),
-                "led_centres_m": centres, "spots_m": spots,
+                "led_centres_m": np.array([M[:3, 3] for M in leds]), "spots_m": spots, "wMtip": wMtip,
                 "depth_m": self.true_depth(wMtip)}
 
     # --- perception ----------------------------------------------------------------------------
@@ -403,16 +419,17 @@ class Krupa(Loop):
         Frames before the filter has two frames of history are left out. features_lost_frames:
         those frames with nothing reported."""
         tp = fp = expected = found = lost = 0
-        for f in self.frames[2:]:
+        frames = self.frames[2:]
+        for f, leds_px in zip(frames, self.true_leds_px(frames)):
             truth = f["truth"]
+            true_px = {"laser": truth["spots_px"], "led": leds_px}
             reported = [] if f["detection"].features is None else list(f["detection"].features)
-            lit = [truth["spots_px" if g == "laser" else "leds_px"] for g in ("laser", "led") if truth[f"{g}_level"] > 0]
+            lit = [true_px[g] for g in ("laser", "led") if truth[f"{g}_level"] > 0]
             candidates = [q for px in lit for q in px if not np.isnan(q[0])]
             for p in reported:
                 hit = any(np.linalg.norm(p - q) < MATCH_PX for q in candidates)
                 tp, fp = tp + hit, fp + (not hit)
-            bright = [truth["spots_px" if g == "laser" else "leds_px"] for g in ("laser", "led")
-                      if truth[f"{g}_level"] >= 0.5]
+            bright = [true_px[g] for g in ("laser", "led") if truth[f"{g}_level"] >= 0.5]
             whole = [px for px in bright if not np.isnan(px).any()]
             if whole:
                 expected += sum(len(px) for px in whole)

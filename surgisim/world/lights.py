@@ -46,13 +46,13 @@ def clearing_lifts(scene: Scene, poses: list, radii: list) -> list[float]:
     """Lift (m) for each disc, of radius radii[k] posed by poses[k] on a surface, that puts it
     above the surface everywhere under its rim: the highest surface point under 12 points of the
     rim, plus the clearance. One batch of ray casts for all discs."""
-    n = len(_RIM)
-    rims = np.concatenate([wMs[:3, 3] + r * (np.outer(_RIM_COS, wMs[:3, 0]) + np.outer(_RIM_SIN, wMs[:3, 1]))
-                           for wMs, r in zip(poses, radii)])
-    normals = np.repeat([wMs[:3, 2] for wMs in poses], n, axis=0)
+    P, n = np.array(poses), len(_RIM)
+    rims = (P[:, None, :3, 3] + np.array(radii)[:, None, None] * (_RIM_COS[:, None] * P[:, None, :3, 0]
+                                                                 + _RIM_SIN[:, None] * P[:, None, :3, 1])).reshape(-1, 3)
+    normals = np.repeat(P[:, :3, 2], n, axis=0)
     hits, _ = scene.ray_cast_batch(rims + 0.005 * normals, rims - 0.005 * normals)
-    return [CLEARANCE + max(0.0, float(np.nanmax((hits[k * n:(k + 1) * n] - wMs[:3, 3]) @ wMs[:3, 2], initial=0.0)))
-            for k, wMs in enumerate(poses)]
+    heights = (hits.reshape(len(P), n, 3) - P[:, None, :3, 3]) @ P[:, :3, 2, None]   # above each disc's plane
+    return [CLEARANCE + max(0.0, h) for h in np.nanmax(heights[..., 0], axis=1, initial=0.0).tolist()]
 
 
 class Marker:
