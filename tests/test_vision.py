@@ -3,6 +3,7 @@ its ring median is numpy's to the bit."""
 import cv2
 import numpy as np
 
+from surgisim.vision.components import regions
 from surgisim.vision.spots import SpotDetectorParams, _median, bright_blobs, detect_spot
 
 PARAMS = SpotDetectorParams(threshold=180, min_area_px=6, max_area_px=2000, max_elongation=2.0)
@@ -77,19 +78,19 @@ def test_the_ring_median_is_numpys_to_the_bit():
             assert _median(values) == np.median(values), values
 
 
-def test_blobs_come_in_the_whole_images_labelling_order():
-    """bright_blobs labels only the box around the bright pixels (at an even corner): the regions,
-    their order and their clipping are those of labelling the whole image, bright pixels at odd
-    and even offsets and on the borders."""
+def test_regions_labelled_in_the_box_are_the_whole_images():
+    """vision/components.py labels only the box around the set pixels (at an even corner): the
+    regions, their order, statistics and centroids (to the bit) are those of labelling the whole
+    image, set pixels at odd and even offsets and on the borders."""
     rng = np.random.default_rng(4)
     for _ in range(300):
-        grey = np.zeros((int(rng.integers(5, 40)), int(rng.integers(5, 40))), np.uint8)
+        mask = np.zeros((int(rng.integers(5, 40)), int(rng.integers(5, 40))), np.uint8)
         for _ in range(int(rng.integers(1, 6))):
-            v, u = int(rng.integers(0, grey.shape[0])), int(rng.integers(0, grey.shape[1]))
-            grey[v:v + int(rng.integers(1, 4)), u:u + int(rng.integers(1, 4))] = 255
-        n, _, stats, _ = cv2.connectedComponentsWithStats((grey > 100).astype(np.uint8), connectivity=8)
-        blobs = bright_blobs(grey, 100)
-        assert [b.area for b in blobs] == stats[1:, 4].tolist()
-        for b, (x, y, w, h, _) in zip(blobs, stats[1:]):
-            assert x - 0.5 <= b.u <= x + w - 0.5 and y - 0.5 <= b.v <= y + h - 0.5
-            assert b.clipped == (x == 0 or y == 0 or x + w == grey.shape[1] or y + h == grey.shape[0])
+            v, u = int(rng.integers(0, mask.shape[0])), int(rng.integers(0, mask.shape[1]))
+            mask[v:v + int(rng.integers(1, 4)), u:u + int(rng.integers(1, 4))] = 255
+        n, labels, stats, centroids = cv2.connectedComponentsWithStats(mask, connectivity=8)
+        found = regions(mask, margin=int(rng.integers(0, 4)))
+        assert found.stats.tolist() == stats[1:].tolist()
+        assert found.centroids.tolist() == centroids[1:].tolist()
+        for k, (x, y, w, h, _) in enumerate(stats[1:], start=1):
+            assert np.array_equal(found.window(k, x, y, x + w, y + h), labels[y:y + h, x:x + w] == k)

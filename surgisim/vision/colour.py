@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from surgisim.vision.components import regions
 from surgisim.vision.spots import Blob
 
 
@@ -46,18 +47,17 @@ def hue_mask(hsv: np.ndarray, marker: ColourMarker) -> np.ndarray:
 
 def find_marker(hsv: np.ndarray, marker: ColourMarker) -> Blob | None:
     """The marker's blob in an HSV image, or None when absent, rejected or ambiguous."""
-    n, labels, stats, centroids = cv2.connectedComponentsWithStats(hue_mask(hsv, marker), connectivity=8)
+    found = regions(hue_mask(hsv, marker))
     h, w = hsv.shape[:2]
     passed = []
-    for i in range(1, n):
-        x, y, bw, bh, area = stats[i]
+    for i, ((x, y, bw, bh, area), (u, v)) in enumerate(zip(found.stats.tolist(), found.centroids.tolist()), start=1):
         if not marker.min_area_px <= area <= marker.max_area_px:
             continue
-        ys, xs = np.nonzero(labels[y:y + bh, x:x + bw] == i)
+        ys, xs = np.nonzero(found.window(i, x, y, x + bw, y + bh))
         ev = np.linalg.eigvalsh(np.cov(np.vstack([xs, ys]))) if area > 2 else np.ones(2)
         elongation = float(np.sqrt(ev[1] / ev[0])) if ev[0] > 1e-9 else np.inf
         clipped = x == 0 or y == 0 or x + bw == w or y + bh == h
-        blob = Blob(float(centroids[i][0]), float(centroids[i][1]), int(area), elongation, bool(clipped))
+        blob = Blob(u, v, int(area), elongation, bool(clipped))
         if blob.fits(marker.min_area_px, marker.max_area_px, marker.max_elongation):
             passed.append(blob)
     passed.sort(key=lambda b: -b.area)

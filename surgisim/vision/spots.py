@@ -13,6 +13,7 @@ import cv2
 import numpy as np
 
 from surgisim.fields import integer, num
+from surgisim.vision.components import regions
 from surgisim.parts import Measurement
 
 
@@ -66,22 +67,12 @@ def bright_blobs(grey: np.ndarray, threshold: int) -> list[Blob]:
     background), and a region's shape comes from its second moments. (Per frame and per blob:
     written with few calls, OpenCV's moments for the sums.)
     """
-    mask = (grey > threshold).astype(np.uint8)
-    # Components labelled in the box of the bright pixels only (OpenCV's statistics cost ~60 us a
-    # call on the whole image): grown by each region's 3-pixel window, its corner on even pixels
-    # so that the labelling's 2x2 blocks, and so the regions' order, are the whole image's.
-    bx, by, bw, bh = cv2.boundingRect(mask)
-    if bw == 0:
-        return []
+    found = regions((grey > threshold).astype(np.uint8), margin=3)
     H, W = grey.shape
-    cx, cy = max(bx - 3, 0) & ~1, max(by - 3, 0) & ~1
-    n, labels, stats, _ = cv2.connectedComponentsWithStats(mask[cy:min(by + bh + 3, H), cx:min(bx + bw + 3, W)],
-                                                           connectivity=8)
     blobs = []
-    for k, (x, y, w, h, area) in enumerate(stats.tolist()[1:], start=1):
-        x, y = x + cx, y + cy
+    for k, (x, y, w, h, area) in enumerate(found.stats.tolist(), start=1):
         x0, y0, x1, y1 = max(x - 3, 0), max(y - 3, 0), min(x + w + 3, W), min(y + h + 3, H)
-        region = (labels[y0 - cy:y1 - cy, x0 - cx:x1 - cx] == k).view(np.uint8)
+        region = found.window(k, x0, y0, x1, y1)
         grown = cv2.dilate(region, _CROSS)
         ring = cv2.dilate(region, _SQUARE, iterations=3) > grown
         patch = grey[y0:y1, x0:x1]
