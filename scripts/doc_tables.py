@@ -134,6 +134,11 @@ MEANINGS = {
         "tool_length_error_m": ("m", "the instrument's tip along its shaft, as believed (the tasks with a fixed camera; a camera on the holder has it in its registration)"),
         "timestamp_jitter_s": ("s", "each frame's timestamp error (the controllers' time of the exposure), Gaussian, standard deviation; drawn per frame"),
     },
+    "Gpc": {
+        "horizon_s": ("s", "prediction horizon beyond the compute delay (0: twice the feedback's step-response time)"),
+        "control_horizon": ("", "control horizon, periods (0, or more than the prediction horizon's: the prediction horizon's)"),
+        "weight": ("s²", "weight on the commands' departure from the target's rate (0: matched to the gain's bandwidth)"),
+    },
     "Timing": {
         "rate_hz": ("Hz", "control rate"),
         "compute_delay_s": ("s", "from a control step to its command acting"),
@@ -205,7 +210,7 @@ MEANINGS = {
         "approach_max_m": ("m", "longest blind insertion"),
         "jw_px_per_rad": ("px/rad", "a given J_w [J11, J12, J21, J22] ([]: identify it)"),
     },
-    "HeartController": {"mode": ("", "the tracking's law: predictive or feedback alone")},
+    "HeartController": {"mode": ("", "the tracking's law: predictive, feedback alone, or gpc ([gpc])")},
     "UncalibratedController": {
         "gain": ("1/s", "servo gain"),
         "probe_rad": ("rad", "first test move of each joint"),
@@ -247,7 +252,7 @@ MEANINGS = {
     },
     "TargetVision": {"hue": ("hue", "the hue the detector looks for (the mark's, if right)")},
     "CompensationController": {
-        "mode": ("", "feedback, or predictive (feedback plus the predicted disturbance)"),
+        "mode": ("", "feedback, predictive (feedback plus the predicted disturbance), or gpc ([gpc])"),
         "predictor": ("", "harmonic bank, repetitive (one period back) or last_sample (none)"),
         "gain": ("1/s", "feedback gain"),
         "breathing_hz": ("Hz", "nominal breathing rate the tracker starts from"),

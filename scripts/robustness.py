@@ -38,6 +38,16 @@ STUDIES = {
     "breathing": dict(scenario="breathing_laparoscope", seeds=range(5),
                       metrics=("residual_ratio", "residual_ratio_whole", "residual_offset_px", "freq_error_ratio"),
                       grid={"motion.breathing_hz": [0.15, 0.25, 0.35, 0.45], "controller.mode": ["'predictive'", "'feedback'"]}),
+    # issue 16's acceptance: GPC beside the harmonic feed-forward (6 and 12 heart harmonics) and feedback alone
+    "heart_gpc": dict(scenario="heart_tracking", seeds=range(3), metrics=("residual_ratio", "residual_ratio_whole",
+                                                                          "residual_offset_mm", "time_unlocked_s"),
+                      grid={"motion.heart_hz": [1.2, 1.6], "controller.mode": ["'predictive'", "'gpc'"],
+                            "tracking.harmonics": ["[3,6]", "[3,12]"]}),
+    "heart_gpc_feedback": dict(scenario="heart_tracking", seeds=range(3), metrics=("residual_ratio", "residual_ratio_whole"),
+                               grid={"motion.heart_hz": [1.2, 1.6]}, fixed=("controller.mode='feedback'",)),
+    "breathing_gpc": dict(scenario="breathing_laparoscope", seeds=range(3),
+                          metrics=("residual_ratio", "residual_ratio_whole", "residual_offset_px"),
+                          grid={"motion.breathing_hz": [0.15, 0.25, 0.35, 0.45]}, fixed=("controller.mode='gpc'",)),
     "endoscope": dict(scenario="endoscope_breathing", seeds=range(10),
                       metrics=("residual_ratio", "residual_ratio_whole", "periods_to_converge", "backlash_estimate_error")),
 }

@@ -166,6 +166,20 @@ class Calibration:
 
 
 @dataclass(frozen=True)
+class Gpc:
+    """Generalized predictive control (control/gpc.py), the law of controller.mode "gpc": its
+    prediction horizon beyond the compute delay (s; 0: twice the time the feedback gain's loop
+    takes to answer a step, delay + lag + 1 / gain), its control horizon (periods; 0, or more
+    than the prediction horizon's: the prediction horizon's) and its weight on the commands' departure
+    from the target's rate (s^2; 0: the weight whose loop answers a step as fast as the feedback
+    gain's)."""
+
+    horizon_s: float = num(0.0, lo=0.0)
+    control_horizon: int = integer(0, lo=0)
+    weight: float = num(0.0, lo=0.0)
+
+
+@dataclass(frozen=True)
 class Timing:
     rate_hz: float = num(50.0, lo=0.0, lo_open=True)
     compute_delay_s: float = num(0.0, lo=0.0)

@@ -28,7 +28,10 @@ and the depth on alternate frames).
               the filter's state): the filter's corrections move the goal too, and left to the
               feedback they make the tip trail the goal by their sum (heart_tracking, its
               measurements replayed: docs/tasks/heart.md, "Design notes").
-Hand-back: in predictive mode the law is feedback's until the prediction has earned trust and
+  gpc         generalized predictive control on the identified loop (control/gpc.py): the
+              inputs over a horizon chosen against the disturbance predicted at every step of
+              it, x_goal's sequence the reference; the same predictors, the same hand-back.
+Hand-back: in predictive (and gpc) mode the law is feedback's until the prediction has earned trust and
 whenever it loses it (prediction/trust.py: its recent error at lead_s against the disturbance's
 change over lead_s + 1 / gain, what feedback's residual is made of: at the start, after a change
 of rate, on a rhythm the predictor does not model); unlocked_s counts that time (the name from
@@ -44,10 +47,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from surgisim.control.gpc import Gpc, GpcParams
 from surgisim.linalg import damped_pinv
 from surgisim.prediction.trust import PredictionTrust
 
-MODES = ("feedback", "predictive")
+MODES = ("feedback", "predictive", "gpc")
 
 
 @dataclass(frozen=True)
@@ -62,6 +66,7 @@ class CompensationParams:
     smoothing_s: float = 0.0  # the feed-forward rate's low-pass time constant, s (0: none)
     stale_s: float = 0.1     # a row not measured for longer is lost: hold still
     trust_memory_s: float = 1.0  # the prediction's errors averaged over this (one nominal period of the fastest rhythm), s
+    gpc: GpcParams | None = None  # mode gpc's law
 
 
 class Compensator:
@@ -84,6 +89,7 @@ class Compensator:
         self.d_rate = np.zeros(m)                    # d_hat's rate, low-passed (the feed-forward's)
         self._issued: deque = deque(maxlen=params.pending) if params.pending else None
         self.unlocked_s = 0.0                        # predictive commands given by feedback's law
+        self.gpc = Gpc(params.gpc, m) if params.mode == "gpc" else None
         self.trust = PredictionTrust(m, params.lead_s, params.lead_s + 1.0 / params.gain, params.sample_s,
                                      params.trust_memory_s)
 
@@ -107,6 +113,14 @@ class Compensator:
         """d_hat(t) from each row's predictor, t after its last sample."""
         return self.d0 + np.array([p.predict(hi) for p, hi in zip(self.predictors, t - self.t_last)])
 
+    def predicted_series(self, t: float, step_s: float, n: int) -> np.ndarray:
+        """(n, rows): d_hat(t + j step_s), j = 0..n-1."""
+        rows = []
+        for p, h in zip(self.predictors, t - self.t_last):
+            series = getattr(p, "predict_series", None)
+            rows.append(series(h, step_s, n) if series else np.array([p.predict(h + j * step_s) for j in range(n)]))
+        return self.d0 + np.column_stack(rows)
+
     def command(self, t: float, x: np.ndarray) -> np.ndarray:
         """Input rates now (time t, encoders x); zeros (hold still) until every row has been
         measured and while one's last measurement is older than stale_s. Once every row has been
@@ -123,14 +137,19 @@ class Compensator:
         if np.isnan(self.t_last).any() or (t - self.t_last).max() > p.stale_s:
             x_dot = np.zeros(len(x))
         elif feedback:
-            self.unlocked_s += p.period_s if p.mode == "predictive" else 0.0
+            self.unlocked_s += p.period_s if p.mode != "feedback" else 0.0
             x_dot = p.gain * self.J_inv @ (p.y_star - self.y_last)
+        elif self.gpc is not None:
+            d = self.predicted_series(t, p.period_s, p.gpc.horizon + 1)
+            x_dot = self.gpc.command(x, self.x_ref + (p.y_star - d) @ self.J_inv.T)
         else:
             x_goal = self.x_ref + self.J_inv @ (p.y_star - d)
             x_ahead = x + p.period_s * sum(self._issued) if self._issued else x
             x_dot = -self.J_inv @ self.d_rate + p.gain * (x_goal - x_ahead)
         if self._issued is not None:   # every command issued, zeros included
             self._issued.append(x_dot)
+        if self.gpc is not None:
+            self.gpc.issued(x_dot)
         return x_dot
 
 

@@ -139,6 +139,16 @@ class HarmonicPredictor:
         x = self._transition(horizon_s) @ self.kf.x[:, 0]
         return float(self.kf.H[0] @ x)
 
+    def predict_series(self, first_s: float, step_s: float, n: int) -> np.ndarray:
+        """predict(first_s + j step_s) for j = 0..n-1, one rotation a step."""
+        F = self._transition(step_s)
+        x = self._transition(first_s) @ self.kf.x[:, 0]
+        out = np.empty(n)
+        for j in range(n):
+            out[j] = self.kf.H[0] @ x
+            x = F @ x
+        return out
+
 
 def scaled(bank: OscillatorBank, units_per_metre: float) -> OscillatorBank:
     """The bank for a disturbance in other units (pixels: about f / Z px per metre of motion)."""

@@ -31,6 +31,7 @@ import numpy as np
 from surgisim import metrics as m
 from surgisim.camera.acquisition import Frame
 from surgisim.checks import check_loop
+from surgisim.control import gpc
 from surgisim.control.compensation import CompensationParams, Compensator, JointCompensation
 from surgisim.control.stages import TakeOver
 from surgisim.errors import ScenarioError
@@ -45,7 +46,8 @@ from surgisim.prediction import trust
 from surgisim.prediction.harmonic import HarmonicPredictor
 from surgisim.prediction.make import make_predictor
 from surgisim.runner import Loop
-from surgisim.sections import Calibration, Camera, Faults, OrganMotion, Phantom, Robot, Run, TargetMark, TargetVision, Task, Timing
+from surgisim.sections import (Calibration, Camera, Faults, Gpc, OrganMotion, Phantom, Robot, Run, TargetMark, TargetVision,
+                               Task, Timing)
 from surgisim.vision.colour import colour_marker, find_marker
 from surgisim.world.motion import rhythms
 
@@ -53,8 +55,9 @@ from surgisim.world.motion import rhythms
 # --- the scenario's tables, cross-key rules and metrics ------------------------------------
 @dataclass(frozen=True)
 class CompensationController(Timing):
-    """Disturbance rejection (control/compensation.py): "feedback" or "predictive" (feedback plus
-    the predicted disturbance), with the predictor "harmonic" (prediction/harmonic.py),
+    """Disturbance rejection (control/compensation.py): "feedback", "predictive" (feedback plus
+    the predicted disturbance) or "gpc" (generalized predictive control on the identified loop,
+    the [gpc] table), with the predictor "harmonic" (prediction/harmonic.py),
     "repetitive" (one period back) or "last_sample" (none). breathing_hz and heart_hz are the
     nominal rates the trackers start from and the repetitive predictor's period uses (0: that
     component is not modelled). The Jacobian is identified from the excitation's frames exposed
@@ -65,7 +68,7 @@ class CompensationController(Timing):
     random binary excitation of excitation_rate on pitch and yaw from the start, or believed
     (loop_model "calibrated")."""
 
-    mode: str = choice("predictive", "feedback", "predictive")
+    mode: str = choice("predictive", "feedback", "predictive", "gpc")
     predictor: str = choice("harmonic", "harmonic", "repetitive", "last_sample")
     gain: float = num(3.0, lo=0.0, lo_open=True)
     breathing_hz: float = num(0.25, lo=0.0)
@@ -167,7 +170,8 @@ class Breathing(Loop):
         predictors = [make_predictor(ctl.predictor, dt, ctl.breathing_hz, ctl.heart_hz, px_per_m) for _ in range(2)]
         params = CompensationParams(ctl.mode, ctl.gain, self.lead_s, self.desired_px, 1.0 / ctl.rate_hz,
                                     round(delay_s * ctl.rate_hz), dt, smoothing_s=lag_s,
-                                    trust_memory_s=trust.memory_s(ctl.heart_hz, ctl.breathing_hz))
+                                    trust_memory_s=trust.memory_s(ctl.heart_hz, ctl.breathing_hz),
+                                    gpc=gpc.law(sc.gpc, ctl.rate_hz, delay_s, lag_s, ctl.gain) if ctl.mode == "gpc" else None)
         self.compensator = Compensator(params, self.J, self.q_ref[INPUTS], predictors)
         return JointCompensation(self.compensator, INPUTS, "mark")
 
@@ -266,5 +270,5 @@ class Breathing(Loop):
 
 TASK = Task("breathing", {"robot": Robot, "camera": Camera, "phantom": Phantom, "motion": OrganMotion,
                         "target": TargetMark, "vision": TargetVision, "controller": CompensationController,
-                        "calibration": Calibration, "run": Run, "faults": Faults},
+                        "gpc": Gpc, "calibration": Calibration, "run": Run, "faults": Faults},
             METRICS, Breathing, "surgisim.viz.breathing:BreathingRecorder", checks=(check_loop, check_breathing), settle_s=settle_s)

@@ -34,6 +34,7 @@ from surgisim import metrics as m
 from surgisim.camera.acquisition import Frame
 from surgisim.checks import check_fixed_camera, check_loop
 from surgisim.control.compensation import CompensationParams, Compensator, TipCompensation
+from surgisim.control import gpc
 from surgisim.control.stages import TakeOver
 from surgisim.errors import ScenarioError
 from surgisim.fields import choice, num, vector
@@ -42,7 +43,8 @@ from surgisim.identification.loop import loop_model, metrics as loop_metrics
 from surgisim.prediction import trust
 from surgisim.prediction.harmonic import HarmonicPredictor, OscillatorBank
 from surgisim.prediction.make import make_predictor
-from surgisim.sections import Calibration, Faults, FixedCamera, Instrument, OrganMotion, Phantom, Run, TargetMark, TargetVision, Task
+from surgisim.sections import (Calibration, Faults, FixedCamera, Gpc, Instrument, OrganMotion, Phantom, Run, TargetMark,
+                               TargetVision, Task)
 from surgisim.tasks import krupa
 from surgisim.tasks.krupa import BlinkVision, Krupa, KrupaStages, Lights, check_krupa
 from surgisim.vision.colour import colour_marker, find_marker
@@ -53,9 +55,9 @@ from surgisim.world.motion import rhythms
 # --- the scenario's tables, cross-key rules and metrics ------------------------------------
 @dataclass(frozen=True)
 class HeartController(KrupaStages):
-    """Krupa's stages, then the tracking's law (control/compensation.py): "predictive" or "feedback"."""
+    """Krupa's stages, then the tracking's law (control/compensation.py): "predictive", "gpc" or "feedback"."""
 
-    mode: str = choice("predictive", "feedback", "predictive")
+    mode: str = choice("predictive", "feedback", "predictive", "gpc")
 
 
 @dataclass(frozen=True)
@@ -185,7 +187,8 @@ class HeartTracking(Krupa):
         self.lead_s = delay_s + lag_s
         params = CompensationParams(ctl.mode, tr.gain, self.lead_s, y.copy(), 1.0 / ctl.rate_hz,
                                     round(delay_s * ctl.rate_hz), sample_s, smoothing_s=lag_s,
-                                    trust_memory_s=trust.memory_s(tr.heart_hz, tr.breathing_hz))
+                                    trust_memory_s=trust.memory_s(tr.heart_hz, tr.breathing_hz),
+                                    gpc=gpc.law(sc.gpc, ctl.rate_hz, delay_s, lag_s, tr.gain) if ctl.mode == "gpc" else None)
         self.compensator = Compensator(params, -np.eye(3), x, self.predictors)
         self.compensator.measure(t, x, y, (0, 1, 2))
         # truth at the take-over
@@ -311,7 +314,7 @@ class HeartTracking(Krupa):
 
 TASK = Task("heart", {"instrument": Instrument, "camera": FixedCamera, "phantom": Phantom, "motion": OrganMotion,
                     "lights": Lights, "vision": BlinkVision, "target": TargetMark, "target_vision": TargetVision,
-                    "controller": HeartController, "tracking": Tracking, "calibration": Calibration, "run": Run,
-                    "faults": Faults}, METRICS, HeartTracking,
+                    "controller": HeartController, "tracking": Tracking, "gpc": Gpc, "calibration": Calibration,
+                    "run": Run, "faults": Faults}, METRICS, HeartTracking,
             "surgisim.viz.heart:HeartRecorder", checks=(check_loop, check_fixed_camera, check_krupa, check_heart),
             settle_s=settle_s)
