@@ -89,6 +89,8 @@ class Compensator:
         self.d_rate = np.zeros(m)                    # d_hat's rate, low-passed (the feed-forward's)
         self._issued: deque = deque(maxlen=params.pending) if params.pending else None
         self.unlocked_s = 0.0                        # predictive commands given by feedback's law
+        if params.mode == "gpc" and (params.gpc is None or not all(hasattr(q, "predict_series") for q in predictors)):
+            raise ValueError("mode gpc: expected its GpcParams and harmonic predictors (predict_series)")
         self.gpc = Gpc(params.gpc, m) if params.mode == "gpc" else None
         self.trust = PredictionTrust(m, params.lead_s, params.lead_s + 1.0 / params.gain, params.sample_s,
                                      params.trust_memory_s)
@@ -114,12 +116,8 @@ class Compensator:
         return self.d0 + np.array([p.predict(hi) for p, hi in zip(self.predictors, t - self.t_last)])
 
     def predicted_series(self, t: float, step_s: float, n: int) -> np.ndarray:
-        """(n, rows): d_hat(t + j step_s), j = 0..n-1."""
-        rows = []
-        for p, h in zip(self.predictors, t - self.t_last):
-            series = getattr(p, "predict_series", None)
-            rows.append(series(h, step_s, n) if series else np.array([p.predict(h + j * step_s) for j in range(n)]))
-        return self.d0 + np.column_stack(rows)
+        """(n, rows): d_hat(t + j step_s), j = 0..n-1 (a harmonic predictor's predict_series)."""
+        return self.d0 + np.column_stack([p.predict_series(h, step_s, n) for p, h in zip(self.predictors, t - self.t_last)])
 
     def command(self, t: float, x: np.ndarray) -> np.ndarray:
         """Input rates now (time t, encoders x); zeros (hold still) until every row has been
@@ -133,6 +131,9 @@ class Compensator:
                 rate = (d - self.last_prediction[1]) / p.period_s
                 self.d_rate += p.period_s / (p.period_s + p.smoothing_s) * (rate - self.d_rate)
             self.last_prediction = (t + p.lead_s, d)
+            if self.gpc is not None:    # its targets over the horizon, kept whichever law commands
+                w = self.x_ref + (p.y_star - self.predicted_series(t, p.period_s, p.gpc.horizon + 1)) @ self.J_inv.T
+                self.gpc.observe(w)
         feedback = p.mode == "feedback" or not self.trust.trusted
         if np.isnan(self.t_last).any() or (t - self.t_last).max() > p.stale_s:
             x_dot = np.zeros(len(x))
@@ -140,8 +141,7 @@ class Compensator:
             self.unlocked_s += p.period_s if p.mode != "feedback" else 0.0
             x_dot = p.gain * self.J_inv @ (p.y_star - self.y_last)
         elif self.gpc is not None:
-            d = self.predicted_series(t, p.period_s, p.gpc.horizon + 1)
-            x_dot = self.gpc.command(x, self.x_ref + (p.y_star - d) @ self.J_inv.T)
+            x_dot = self.gpc.command(x, w)
         else:
             x_goal = self.x_ref + self.J_inv @ (p.y_star - d)
             x_ahead = x + p.period_s * sum(self._issued) if self._issued else x

@@ -16,16 +16,18 @@ that cancels the disturbance predicted for step k + j (the compensator's referen
 and u_ref_i = (w_{i+D+1} - w_{i+D}) / T the rate at which the target moves while u_{k+i} acts;
 u_ref_0 is instead w_{D+1}'s backward difference from one step's prediction to the next,
 low-passed over the lag: the predictive law's feed-forward (control/compensation.py), which
-follows the filter's corrections too.
+follows the filter's corrections too. It is kept at every control step from the first
+prediction on, whichever law commands (observe()), so that the law takes over from feedback's
+on the target's rate of the moment, not on a difference across the hand-back.
 The law minimises
   sum_{j = D+1}^{N} |f_j + G u - w_j|^2 + weight sum_{i < Nu} |u_i - u_ref_i|^2
 (weight in s^2: metres against metres per second) and applies u_k, the first of
   u = u_ref + (G'G + weight I)^-1 G' (w - f - G u_ref),
 that matrix's first row computed once. Clarke's GPC weighs the increments u_i - u_{i-1}
-instead; against a target moving at 7 Hz harmonics that weight slows the following of the
-prediction as much as the feedback (measured: 68% of a 7.2 Hz target's RMS left, with the weight
-matched as below), where weighing the departure from the target's own rate leaves the weight to
-the feedback alone, the structure of the compensator's reference correction (1-2% here).
+instead: against a target whose harmonics reach 7-10 Hz that weight slows the following of the
+prediction as much as the feedback, where weighing the departure from the target's own rate
+leaves the weight to the feedback alone, the structure of the compensator's reference
+correction (docs/tasks/heart.md, "GPC").
 
 The weight sets the closed loop's speed. matched_weight() chooses it for a comparison at the same
 bandwidth as the compensator's other laws: the loop on its own model answers a step of w by 63%
@@ -34,6 +36,7 @@ behind the same loop does; by bisection on log(weight).
 """
 from collections import deque
 from dataclasses import dataclass, replace
+import math
 
 import numpy as np
 
@@ -43,7 +46,7 @@ class GpcParams:
     period_s: float        # T
     delay: int             # D, periods
     lag_s: float           # tau
-    horizon: int           # N, periods (beyond the delay: N > D)
+    horizon: int           # N, periods from now (the delay's included): 1 <= Nu <= N - D
     control_horizon: int   # Nu
     weight: float          # s^2
 
@@ -67,13 +70,17 @@ def _coefficients(p: GpcParams) -> tuple[float, float]:
     return a, p.lag_s * (1 - a) / p.period_s
 
 
+def step(p: GpcParams, x: np.ndarray, r: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The model over one period (module docstring): (x, r) from (x, r) with u reaching the drive."""
+    a, c = _coefficients(p)
+    return x + p.period_s * ((1 - c) * u + c * r), a * r + (1 - a) * u
+
+
 def _run(p: GpcParams, x: np.ndarray, r: np.ndarray, arrivals) -> np.ndarray:
     """x over len(arrivals) periods (rows) from (x, r), the commands reaching the drive each period."""
-    a, c = _coefficients(p)
     out = []
     for u in arrivals:
-        x = x + p.period_s * ((1 - c) * u + c * r)
-        r = a * r + (1 - a) * u
+        x, r = step(p, x, r, u)
         out.append(x)
     return np.array(out)
 
@@ -85,69 +92,80 @@ def _gains(p: GpcParams) -> tuple[np.ndarray, np.ndarray]:
     j, i = np.meshgrid(np.arange(1, p.horizon + 1), np.arange(p.control_horizon), indexing="ij")
     m = np.clip(j - i - p.delay, 0, p.horizon)
     G = np.where(i < p.control_horizon - 1, pulse[m], S[m]) * (j - i - p.delay >= 1)
-    G[:p.delay] = 0.0
     return G, np.linalg.solve(G.T @ G + p.weight * np.eye(p.control_horizon), G.T)[0]
 
 
 class Gpc:
-    """The law's state: the model's rate, the commands in flight, per axis."""
+    """The law's state, per axis: the model's rate, the commands in flight, the target's rate
+    u_ref_0 (module docstring)."""
 
     def __init__(self, params: GpcParams, n: int):
-        if not params.delay < params.horizon or params.control_horizon > params.horizon:
-            raise ValueError("GpcParams: expected delay < horizon and control_horizon <= horizon")
+        p = params
+        if not (p.delay >= 0 and 1 <= p.control_horizon <= p.horizon - p.delay):
+            raise ValueError(f"GpcParams: expected 1 <= control_horizon <= horizon - delay, got {p.control_horizon}, "
+                             f"{p.horizon} and {p.delay}")
         self.params = params
         self.G, self.K = _gains(params)
         self.rate = np.zeros(n)
         self.in_flight: deque = deque([np.zeros(n)] * params.delay, maxlen=max(params.delay, 1))
-        self.previous = None
-        self.smoothed = np.zeros(n)
+        self.previous: np.ndarray | None = None      # the last observed targets
+        self.target_rate = np.zeros(n)               # u_ref_0
+
+    def observe(self, w: np.ndarray) -> None:
+        """The targets w (N + 1, n) of steps k..k+N at this control step, whichever law commands."""
+        p = self.params
+        if self.previous is None:
+            self.target_rate = (w[p.delay + 1] - w[p.delay]) / p.period_s
+        else:
+            realised = (w[p.delay + 1] - self.previous[p.delay + 1]) / p.period_s
+            self.target_rate = self.target_rate + p.period_s / (p.period_s + p.lag_s) * (realised - self.target_rate)
+        self.previous = w
 
     def command(self, x: np.ndarray, w: np.ndarray) -> np.ndarray:
-        """The input rates (n,) at encoders x (n,) for the targets w (N + 1, n) of steps k..k+N."""
+        """The input rates (n,) at encoders x (n,) for the targets w (N + 1, n) this step observed."""
         p = self.params
         zero = np.zeros_like(x)
         free = _run(p, x, self.rate, list(self.in_flight)[:p.delay] + [zero] * (p.horizon - p.delay))
-        rates = np.diff(w, axis=0) / p.period_s
-        u_ref = rates[np.minimum(np.arange(p.control_horizon) + p.delay, p.horizon - 1)]
-        if self.previous is not None:    # u_ref_0 from successive predictions (module docstring)
-            realised = (w[p.delay + 1] - self.previous[p.delay + 1]) / p.period_s
-            self.smoothed = self.smoothed + p.period_s / (p.period_s + p.lag_s) * (realised - self.smoothed)
-            u_ref[0] = self.smoothed
-        self.previous = w
+        u_ref = np.diff(w, axis=0)[p.delay:p.delay + p.control_horizon] / p.period_s
+        u_ref[0] = self.target_rate
         return u_ref[0] + self.K @ (w[1:] - free - self.G @ u_ref)
 
     def issued(self, u: np.ndarray) -> None:
         """The command issued this step, whichever law gave it: the model advances one period."""
-        a, _ = _coefficients(self.params)
         arriving = self.in_flight[0] if self.params.delay else u
-        self.rate = a * self.rate + (1 - a) * arriving
+        _, self.rate = step(self.params, np.zeros_like(self.rate), self.rate, arriving)
         if self.params.delay:
             self.in_flight.append(np.array(u, dtype=float))
 
 
 def step_response_time(p: GpcParams, steps: int = 400) -> float:
-    """When (s) the loop of this law on its own model first reaches 63% of a unit step of w."""
+    """When (s) the loop of this law on its own model first reaches 63% of a unit step of w
+    (within `steps` periods; inf if not)."""
     law, x, r = Gpc(p, 1), np.zeros(1), np.zeros(1)
     pending: deque = deque([np.zeros(1)] * p.delay)
-    a, c = _coefficients(p)
+    w = np.ones((p.horizon + 1, 1))
     for k in range(steps):
-        u = law.command(x, np.ones((p.horizon + 1, 1)))
+        law.observe(w)
+        u = law.command(x, w)
         law.issued(u)
         pending.append(u)
-        arriving = pending.popleft()
-        x, r = x + p.period_s * ((1 - c) * arriving + c * r), a * r + (1 - a) * arriving
+        x, r = step(p, x, r, pending.popleft())
         if x[0] >= 1 - np.exp(-1):
             return (k + 1) * p.period_s
     return np.inf
 
 
 def matched_weight(p: GpcParams, time_s: float) -> float:
-    """The weight (s^2) whose loop on the model reaches 63% of a step at time_s (module docstring)."""
-    lo, hi = -12.0, 2.0                      # log10 of the weight
+    """The weight (s^2) whose loop on the model reaches 63% of a step at time_s (module docstring),
+    by bisection on its log over 1e-12..1e2; ValueError where no weight there does."""
+    lo, hi = -12.0, 2.0
+    steps = math.ceil(3 * time_s / p.period_s) + 1
     for _ in range(40):
         mid = (lo + hi) / 2
-        if step_response_time(replace(p, weight=10**mid)) < time_s:
+        if step_response_time(replace(p, weight=10**mid), steps) < time_s:
             lo = mid
         else:
             hi = mid
+    if lo == -12.0 or hi == 2.0:
+        raise ValueError(f"GPC: no weight in 1e-12..1e2 s^2 answers a step in {time_s:g} s on this loop")
     return 10 ** ((lo + hi) / 2)

@@ -140,7 +140,7 @@ class HarmonicPredictor:
         return float(self.kf.H[0] @ x)
 
     def predict_series(self, first_s: float, step_s: float, n: int) -> np.ndarray:
-        """predict(first_s + j step_s) for j = 0..n-1, one rotation a step."""
+        """predict(first_s + j step_s) for j = 0..n-1, up to rounding (one rotation a step)."""
         F = self._transition(step_s)
         x = self._transition(first_s) @ self.kf.x[:, 0]
         out = np.empty(n)

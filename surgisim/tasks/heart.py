@@ -82,6 +82,9 @@ class Tracking:
 def check_heart(where: str, s) -> None:
     """The heart task: the take-over while the heart is still (the tissue's plane is fitted from
     the beam points swept before it)."""
+    if s.controller.mode == "gpc" and s.tracking.predictor != "harmonic":
+        raise ScenarioError(f"{where}: tracking.predictor: expected \"harmonic\" with controller.mode = \"gpc\" (the "
+                            f"law reads the disturbance predicted over its whole horizon), got {s.tracking.predictor!r}")
     if s.tracking.start_s > s.motion.start_s:
         raise ScenarioError(f"{where}: tracking.start_s: expected at most motion.start_s "
                             f"({s.motion.start_s:g} s): the tissue's plane is fitted from the beam points "

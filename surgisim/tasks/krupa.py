@@ -113,7 +113,7 @@ SHAFT_LENGTH = 0.3      # m
 # Bullet's margin), m: a ball on its axis shows only if it is larger.
 DRAWN_SHAFT_RADIUS = SHAFT_RADIUS + HULL_MARGIN
 MATCH_PX = 2.0            # a reported feature within this of a true one is a true positive
-LED_CHUNK = 128           # frames whose LED truth is computed at once (~40 MB of temporaries)
+LED_CHUNK = 128           # frames whose LED truth is computed at once (bounds the temporaries' memory)
 _FD_STEP = 1e-3           # rad, finite-difference step of the true J_w
 
 
@@ -138,7 +138,7 @@ def seen_centroid(intrinsics, wMc: np.ndarray, centres: np.ndarray, radius: floa
     the tip wMtip back SHAFT_LENGTH) does not hide, each weighted by the solid angle it shows
     (cos / distance^2); nan for a ball that does not show wholly in view. Not its centre's
     projection: the shaft hides part of it. Frames at once: wMc and wMtip (..., 4, 4), centres
-    (..., n, 3), pixels (..., n, 2)."""
+    (..., n, 3), pixels (..., n, 2), the same leading axes for all three."""
     eye, tip = wMc[..., None, None, :3, 3], wMtip[..., None, None, :3, 3]          # (..., 1, 1, 3)
     points = np.asarray(centres, dtype=float)[..., :, None, :] + radius * _SPHERE  # (..., n, 600, 3)
     view = eye - points
@@ -285,8 +285,9 @@ class Krupa(Loop):
         return np.full(2, np.nan) if centre is None else centre
 
     def true_leds_px(self, frames: list) -> np.ndarray:
-        """The LEDs' true pixels (len(frames), 3, 2) in each exposed frame's truth where they were
-        lit (seen_centroid), nan where not; all frames at once, in chunks of LED_CHUNK."""
+        """The LEDs' true pixels (len(frames), len(LEDS), 2; px, the true camera) in each exposed
+        frame where they were lit (seen_centroid, from the frame's truth), nan where unlit or not
+        wholly in view; the frames in chunks of LED_CHUNK."""
         px = np.full((len(frames), len(LEDS), 2), np.nan)
         lit = np.flatnonzero([f["truth"]["led_level"] > 0 for f in frames])
         for start in range(0, len(lit), LED_CHUNK):

@@ -1,7 +1,7 @@
 """8-connected regions of a binary mask with OpenCV, labelled in the box of its set pixels only.
 
-OpenCV's component statistics cost ~60 us a call on a 200x96 image whatever it holds, and a
-frame's lights, spots and marks cover a small part of it. The box is grown by `margin` pixels (a
+OpenCV's component statistics cost a fixed time per pixel of the image, whatever it holds, and
+a frame's lights, spots and marks cover a small part of it (BENCHMARKS.md, stop 29). The box is grown by `margin` pixels (a
 caller's windows around its regions stay inside it) and starts on even pixels, so that the
 labelling's 2x2 blocks, and so the regions' order, are the whole image's. Statistics and
 centroids come in the whole image's pixels, the centroids to the bit: OpenCV's are an integer

@@ -65,7 +65,8 @@ def bright_blobs(grey: np.ndarray, threshold: int) -> list[Blob]:
     background (the median of a ring around it), so the partly lit edge pixels that the
     threshold cut off still count (the region's plain centroid where nothing stands above that
     background), and a region's shape comes from its second moments. (Per frame and per blob:
-    written with few calls, OpenCV's moments for the sums.)
+    written with few calls, OpenCV's moments for the sums; the regions labelled in the box of
+    the bright pixels, vision/components.py.)
     """
     found = regions((grey > threshold).astype(np.uint8), margin=3)
     H, W = grey.shape
