@@ -88,7 +88,7 @@ class Compensator:
         self.last_prediction: tuple | None = None   # (time predicted for, d_hat) at the last command
         self.d_rate = np.zeros(m)                    # d_hat's rate, low-passed (the feed-forward's)
         self._issued: deque = deque(maxlen=params.pending) if params.pending else None
-        self.unlocked_s = 0.0                        # predictive commands given by feedback's law
+        self.unlocked_s = 0.0                        # predictive or gpc commands given by feedback's law
         if params.mode == "gpc" and (params.gpc is None or not all(hasattr(q, "predict_series") for q in predictors)):
             raise ValueError("mode gpc: expected its GpcParams and harmonic predictors (predict_series)")
         self.gpc = Gpc(params.gpc, m) if params.mode == "gpc" else None
