@@ -83,3 +83,11 @@ def check_fixed_camera(where: str, s) -> None:
     if np.linalg.norm(view) == 0 or np.linalg.norm(np.cross(view, [0.0, 1.0, 0.0])) < 1e-6 * np.linalg.norm(view):
         raise ScenarioError(f"{where}: camera.target_m: expected a point away from camera.eye_m, not straight "
                             f"along the world y axis, got {list(s.camera.target_m)}")
+
+
+def check_gpc_predictor(where: str, mode: str, predictor: str, key: str) -> None:
+    """controller.mode "gpc" reads the disturbance predicted over its whole horizon: the harmonic
+    predictor's series (the task's predictor is at key)."""
+    if mode == "gpc" and predictor != "harmonic":
+        raise ScenarioError(f"{where}: {key}: expected \"harmonic\" with controller.mode = \"gpc\" (the law reads the "
+                            f"disturbance predicted over its whole horizon), got {predictor!r}")

@@ -347,12 +347,7 @@ class Loop:
     def project_truth(self, wMc: np.ndarray, wP: np.ndarray | None) -> np.ndarray:
         """Pixel (2,) of a world point, or pixels (n, 2) of points (n, 3), seen by the true camera
         at wMc; nan where absent (None), behind the camera or out of view."""
-        if wP is None:
-            return np.full(2, np.nan)
-        cP = (np.asarray(wP, dtype=float) - wMc[:3, 3]) @ wMc[:3, :3]   # the rigid inverse, row by row
-        front = cP[..., 2] > 0
-        uv = self.intrinsics.project(np.where(front[..., None], cP, 1.0))
-        return np.where((front & self.intrinsics.contains(uv))[..., None], uv, np.nan)
+        return np.full(2, np.nan) if wP is None else self.intrinsics.project_world(wMc, wP)
 
     def _expose(self) -> None:
         wMc = self.camera_pose()

@@ -34,6 +34,19 @@ class Intrinsics:
         return np.stack([self.fx * cP[..., 0] / cP[..., 2] + self.cx,
                          self.fy * cP[..., 1] / cP[..., 2] + self.cy], axis=-1)
 
+    def project_world(self, wMc: np.ndarray, wP: np.ndarray) -> np.ndarray:
+        """Pixels (..., 2) of world points wP (..., 3) seen by this camera at pose wMc (world, m);
+        nan behind the camera or out of view. Poses stacked (..., 4, 4): one per leading index of
+        points (..., m, 3)."""
+        wP = np.asarray(wP, dtype=float)
+        if wMc.ndim == 2:
+            cP = (wP - wMc[:3, 3]) @ wMc[:3, :3]                       # the rigid inverse, row by row
+        else:
+            cP = (wP - wMc[..., None, :3, 3]) @ wMc[..., :3, :3]
+        front = cP[..., 2] > 0
+        uv = self.project(np.where(front[..., None], cP, 1.0))
+        return np.where((front & self.contains(uv))[..., None], uv, np.nan)
+
     def normalized(self, uv: np.ndarray) -> np.ndarray:
         """Normalized image coordinates (x, y) = ((u - cx) / fx, (v - cy) / fy)."""
         uv = np.asarray(uv, dtype=float)

@@ -108,7 +108,7 @@ class Gpc:
         self.G, self.K = _gains(params)
         self.rate = np.zeros(n)
         self.in_flight: deque = deque([np.zeros(n)] * params.delay, maxlen=max(params.delay, 1))
-        self.previous: np.ndarray | None = None      # the last observed targets
+        self.previous: np.ndarray | None = None      # w_{D+1} as last observed
         self.target_rate = np.zeros(n)               # u_ref_0
 
     def observe(self, w: np.ndarray) -> None:
@@ -117,9 +117,9 @@ class Gpc:
         if self.previous is None:
             self.target_rate = (w[p.delay + 1] - w[p.delay]) / p.period_s
         else:
-            realised = (w[p.delay + 1] - self.previous[p.delay + 1]) / p.period_s
+            realised = (w[p.delay + 1] - self.previous) / p.period_s
             self.target_rate = self.target_rate + p.period_s / (p.period_s + p.lag_s) * (realised - self.target_rate)
-        self.previous = w
+        self.previous = w[p.delay + 1]
 
     def command(self, x: np.ndarray, w: np.ndarray) -> np.ndarray:
         """The input rates (n,) at encoders x (n,) for the targets w (N + 1, n) this step observed."""

@@ -30,7 +30,7 @@ import numpy as np
 
 from surgisim import metrics as m
 from surgisim.camera.acquisition import Frame
-from surgisim.checks import check_loop
+from surgisim.checks import check_gpc_predictor, check_loop
 from surgisim.control import gpc
 from surgisim.control.compensation import CompensationParams, Compensator, JointCompensation
 from surgisim.control.stages import TakeOver
@@ -98,9 +98,7 @@ def check_breathing(where: str, s) -> None:
         raise ScenarioError(f"{where}: controller.excitation_s: expected at most motion.start_s "
                             f"({s.motion.start_s:g} s): the Jacobian is fitted from the excitation's frames with the "
                             f"organ still, got {ctl.excitation_s:g} (or controller.jacobian = \"model\")")
-    if ctl.mode == "gpc" and ctl.predictor != "harmonic":
-        raise ScenarioError(f"{where}: controller.predictor: expected \"harmonic\" with controller.mode = \"gpc\" (the "
-                            f"law reads the disturbance predicted over its whole horizon), got {ctl.predictor!r}")
+    check_gpc_predictor(where, ctl.mode, ctl.predictor, "controller.predictor")
     if ctl.breathing_hz > 0 and 0 < ctl.heart_hz <= ctl.breathing_hz:
         raise ScenarioError(f"{where}: controller.heart_hz: expected a rate above controller.breathing_hz "
                             f"({ctl.breathing_hz:g} Hz), got {ctl.heart_hz:g}")

@@ -32,7 +32,7 @@ import numpy as np
 
 from surgisim import metrics as m
 from surgisim.camera.acquisition import Frame
-from surgisim.checks import check_fixed_camera, check_loop
+from surgisim.checks import check_fixed_camera, check_gpc_predictor, check_loop
 from surgisim.control.compensation import CompensationParams, Compensator, TipCompensation
 from surgisim.control import gpc
 from surgisim.control.stages import TakeOver
@@ -82,9 +82,7 @@ class Tracking:
 def check_heart(where: str, s) -> None:
     """The heart task: the take-over while the heart is still (the tissue's plane is fitted from
     the beam points swept before it)."""
-    if s.controller.mode == "gpc" and s.tracking.predictor != "harmonic":
-        raise ScenarioError(f"{where}: tracking.predictor: expected \"harmonic\" with controller.mode = \"gpc\" (the "
-                            f"law reads the disturbance predicted over its whole horizon), got {s.tracking.predictor!r}")
+    check_gpc_predictor(where, s.controller.mode, s.tracking.predictor, "tracking.predictor")
     if s.tracking.start_s > s.motion.start_s:
         raise ScenarioError(f"{where}: tracking.start_s: expected at most motion.start_s "
                             f"({s.motion.start_s:g} s): the tissue's plane is fitted from the beam points "

@@ -149,13 +149,10 @@ def seen_centroid(intrinsics, wMc: np.ndarray, centres: np.ndarray, radius: floa
     shown[shown] = segment_distances(np.broadcast_to(eye, points.shape)[shown], points[shown],
                                      np.broadcast_to(tip, points.shape)[shown],
                                      np.broadcast_to(end, points.shape)[shown]) > DRAWN_SHAFT_RADIUS
-    cP = ((points - eye).reshape(*points.shape[:-3], -1, 3) @ wMc[..., :3, :3]).reshape(points.shape)  # camera frame
-    front = cP[..., 2] > 0
-    px = intrinsics.project(np.where(front[..., None], cP, 1.0))
-    in_view = front & intrinsics.contains(px)
+    px = intrinsics.project_world(wMc, points.reshape(*points.shape[:-3], -1, 3)).reshape(*points.shape[:-1], 2)
     weight = np.where(shown, facing / distance**2, 0.0)
     centroid = np.einsum("...p,...pc->...c", weight, np.where(shown[..., None], px, 0.0))
-    whole = shown.any(axis=-1) & ~(shown & ~in_view).any(axis=-1)
+    whole = shown.any(axis=-1) & ~(shown & np.isnan(px[..., 0])).any(axis=-1)
     return np.where(whole[..., None], centroid / np.maximum(weight.sum(axis=-1), 1e-300)[..., None], np.nan)
 
 
