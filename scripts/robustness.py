@@ -48,6 +48,10 @@ STUDIES = {
     "breathing_gpc": dict(scenario="breathing_laparoscope", seeds=range(3),
                           metrics=("residual_ratio", "residual_ratio_whole", "residual_offset_px"),
                           grid={"motion.breathing_hz": [0.15, 0.25, 0.35, 0.45]}, fixed=("controller.mode='gpc'",)),
+    # issue 12's grid with GPC (issue 16) as the predictive law
+    "heart_gpc_grid": dict(scenario="heart_tracking", seeds=range(3), metrics=HEART_METRICS,
+                           grid={"motion.heart_hz": [1.0, 1.3, 1.6, 1.9], "motion.breathing_hz": [0.2, 0.3]},
+                           fixed=("controller.mode='gpc'",)),
     "endoscope": dict(scenario="endoscope_breathing", seeds=range(10),
                       metrics=("residual_ratio", "residual_ratio_whole", "periods_to_converge", "backlash_estimate_error")),
 }
