@@ -38,6 +38,11 @@ STUDIES = {
     "breathing": dict(scenario="breathing_laparoscope", seeds=range(5),
                       metrics=("residual_ratio", "residual_ratio_whole", "residual_offset_px", "freq_error_ratio"),
                       grid={"motion.breathing_hz": [0.15, 0.25, 0.35, 0.45], "controller.mode": ["'predictive'", "'feedback'"]}),
+    # 0.15 Hz long enough for its settled window to hold three breaths (ramp end, 3 to settle, 3): 26 s holds 0.45
+    "breathing_slow": dict(scenario="breathing_laparoscope", seeds=range(5),
+                           metrics=("residual_ratio", "residual_ratio_whole", "residual_offset_px", "time_unlocked_s"),
+                           grid={"motion.breathing_hz": [0.15], "controller.mode": ["'predictive'", "'feedback'"]},
+                           fixed=("run.duration_s=43",)),
     # issue 16's acceptance: GPC beside the harmonic feed-forward (6 and 12 heart harmonics) and feedback alone
     "heart_gpc": dict(scenario="heart_tracking", seeds=range(3), metrics=("residual_ratio", "residual_ratio_whole",
                                                                           "residual_offset_mm", "time_unlocked_s"),
