@@ -200,9 +200,9 @@ def heart_range(request):
 
 def test_no_octave_error_over_the_heart_range(heart_range):
     """From 5 s on, locked means the rate is right: never on a half, a third or twice it (errors
-    of 50%, 67%, 100%; at most 17% measured over this range, at a step; before, while the
+    of 50%, 67%, 100%; at most 18% measured over this range, at a step; before, while the
     breathing's harmonics are still being learnt, a 1.4 Hz heart locked on half its rate for
-    0.5 s); a lock held most of the time after 8 s (61-100% measured: 61% at 0.8 Hz, where the
+    0.5 s); a lock held most of the time after 8 s (66-100% measured: 66% at 0.8 Hz, where the
     heart sits on the breathing's 4th harmonic); the median rate error while locked within 3%
     (the beats vary by 1.5% beat to beat; 1.0-1.9% measured)."""
     r = heart_range
@@ -215,14 +215,14 @@ def test_no_octave_error_over_the_heart_range(heart_range):
 
 def test_prediction_over_the_heart_range(heart_range):
     """8 ms ahead (heart_tracking's lead), from 10 s to the step: within 10% of the motion's RMS
-    (2.3-7.7% measured over this range)."""
+    (2.3-8.2% measured over this range)."""
     r = heart_range
     window = (r["t"] >= 10.0) & (r["t"] < RANGE_STEP_S)
     assert rms(r["error"][window]) < 0.1
 
 
 def test_a_fifteen_percent_rate_step_is_relocked(heart_range):
-    """From 3 s after a +-15% step: locked most of the time (78-100% measured), the median rate
+    """From 3 s after a +-15% step: locked most of the time (82-100% measured), the median rate
     error while locked within 3% of the new rate (0.7-1.9% measured)."""
     r = heart_range
     after = r["t"] >= RANGE_STEP_S + 3.0
@@ -241,3 +241,47 @@ def test_a_fifteen_percent_rate_step_keeps_the_lock_from_1_4_hz(heart_range):
         pytest.skip("the lock comes and goes on the breathing's harmonics at this rate, step or not")
     window = (r["t"] >= RANGE_STEP_S) & (r["t"] < RANGE_STEP_S + 3.0)
     assert r["locked"][window].mean() >= 0.9
+
+
+class _SetRate:
+    """A tracker whose rate the test sets (update and coast do nothing)."""
+
+    def __init__(self, hz: float):
+        self.omega, self.locked = 2 * np.pi * hz, True
+
+    def update(self, sample: float) -> None:
+        pass
+
+    def coast(self) -> None:
+        pass
+
+
+def _moved_bank_error(nominal_hz: float, true_hz: float) -> tuple[float, int]:
+    """A 3-harmonic bank at nominal_hz over a two-harmonic breath at true_hz (5 and 1.5 mm), moved
+    to true_hz at 10 s: its RMS error (m) 0.1 s ahead 3-5 s after the move, and its reopened count."""
+    dt, lead = 0.04, 0.1
+    tracker = _SetRate(nominal_hz)
+    bank = HarmonicPredictor(OscillatorBank(harmonics=(3,), process_std=(5e-5,)), (BREATHING,), dt, [tracker])
+
+    def breath(t):
+        return 0.005 * np.sin(2 * np.pi * true_hz * t) + 0.0015 * np.sin(4 * np.pi * true_hz * t + 1.0)
+
+    errors = []
+    for t in np.arange(0.0, 15.0, dt):
+        if t >= 10.0:
+            tracker.omega = 2 * np.pi * true_hz
+        bank.update(breath(t))
+        if 13.0 <= t < 15.0:
+            errors.append(bank.predict(lead) - breath(t + lead))
+    return float(np.sqrt(np.mean(np.square(errors)))), bank.reopened
+
+
+def test_a_rate_jump_reopens_a_band_whose_harmonics_moved():
+    """Run on 0.27 Hz, the bank followed a 0.45 Hz breath with its second state (0.54 Hz) and its
+    second harmonic with its third; moved to 0.45 Hz, the band is reopened, and 3-5 s later it
+    predicts 0.1 s ahead within 0.1 mm of 5 mm (0.05 measured; 0.17 with nothing reopened, the
+    content drained through the process noise). A 7% move (0.27 to 0.25 Hz) keeps every state."""
+    error, reopened = _moved_bank_error(0.27, 0.45)
+    assert reopened == 1
+    assert error < 1e-4
+    assert _moved_bank_error(0.27, 0.25)[1] == 0

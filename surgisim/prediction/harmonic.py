@@ -26,6 +26,20 @@ sees the heartbeat without the breathing and without the delay of a filter sharp
 remove it. The bias is left to the tracker's high-pass (the bias state also soaks up slow
 misfit). Until the breathing has locked the estimate is poor, so the heart locks after the
 breathing.
+
+The first agreed rate, in a bank of one band: it runs on its nominal rate omega (a guess) until
+its tracker's estimates agree on omega'. Meanwhile the motion's harmonic j at j omega' was
+followed by the state nearest to it, k = round(j omega' / omega) (the process noise turning its
+phase); on omega', harmonic j belongs to state j. Where the two differ for some j <= K
+(|omega' / omega - 1| > 1 / (2 j): a guess 30% off, as 0.27 Hz for a 0.45 Hz breath), what the
+band learnt is in the wrong states, and the filter would drain it through the process noise over
+seconds. Its states are then reopened to the prior (covariance initial_std^2, uncorrelated), all
+of them: they are one fit, and beside reopened states the others' gain falls to nearly nothing.
+For the same reason a bank of several bands is never reopened: reopening one band starves the
+others, and the slower bands' estimate is what the faster bands' trackers see the motion
+without (docs/physiology.md has the runs). Only at that first move: later changes of rate are
+followed on states that hold the motion (a rate step moves the rate within two estimates,
+period.py). `reopened` counts the reopenings (0 or 1).
 """
 from dataclasses import dataclass
 
@@ -86,6 +100,9 @@ class HarmonicPredictor:
         for c, (lo, hi) in enumerate(zip(ends[:-1], ends[1:])):
             self._component[c, lo:hi:2] = 1.0
         self._omegas, self._transitions = None, {}    # {h: transition(h)} at the rates _omegas
+        self._nominal = self.trackers[0].omega
+        self._on_nominal = len(bands) == 1            # a one-band bank, still on its nominal rate
+        self.reopened = 0                             # (module docstring)
 
     @property
     def locked(self) -> bool:
@@ -114,8 +131,23 @@ class HarmonicPredictor:
                 self._transitions[h] = F
         return F
 
+    def _reopen_moved(self) -> None:
+        """Reopen a one-band bank whose harmonics moved to other states when it left its nominal
+        rate (module docstring)."""
+        if not self._on_nominal or self.trackers[0].omega == self._nominal:
+            return
+        self._on_nominal = False
+        j = np.arange(1, self.bank.harmonics[0] + 1)
+        if (np.rint(j * self.trackers[0].omega / self._nominal) != j).any():
+            n, P = 2 * self.bank.harmonics[0], self.kf.P
+            P[:n, :] = 0.0
+            P[:, :n] = 0.0
+            P[:n, :n] = np.eye(n) * self.bank.initial_std**2
+            self.reopened += 1
+
     def update(self, z: float) -> None:
         """Take the disturbance sample z (m) of the next time step."""
+        self._reopen_moved()
         self.kf.F = self._transition(self.dt)
         self.kf.predict()
         x = self.kf.x[:, 0]
@@ -128,6 +160,7 @@ class HarmonicPredictor:
     def coast(self) -> None:
         """A time step without a sample (the measurement was lost): the filter's prediction only,
         the trackers' phases running on."""
+        self._reopen_moved()
         self.kf.F = self._transition(self.dt)
         self.kf.predict()
         if self._update_trackers:
