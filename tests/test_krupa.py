@@ -285,3 +285,21 @@ def test_the_leds_truth_is_the_same_frame_by_frame_and_all_frames_at_once():
     single = np.array([seen_centroid(intrinsics, *frame, 0.005, tip) for *frame, tip in zip(wMc, centres, wMtip)])
     assert np.isfinite(stacked).any() and np.isnan(stacked).any()
     np.testing.assert_allclose(stacked, single, rtol=0, atol=1e-9)
+
+
+def test_the_truth_hides_what_the_drawn_shaft_hides(krupa_run):
+    """Krupa.visible (the spots' truth) tests the shaft as the camera sees it drawn (radius
+    DRAWN_SHAFT_RADIUS, 3 mm, not the URDF's 2 mm): a point just past the shaft, seen along a
+    ray 2.5 mm from its axis, is hidden; along one 3.5 mm away, it is visible."""
+    from surgisim.tasks.krupa import DRAWN_SHAFT_RADIUS, segment_distances
+
+    sim, _ = krupa_run
+    eye, wMtip = sim.wMc[:3, 3], sim.plant.link_pose("tip")
+    axis = wMtip[:3, 2]
+    on_shaft = wMtip[:3, 3] - 0.05 * axis
+    across = np.cross(on_shaft - eye, axis)
+    across /= np.linalg.norm(across)
+    points = np.array([eye + 1.01 * (on_shaft + r * across - eye) for r in (0.0025, 0.0035)])
+    distances = segment_distances(eye, points, wMtip[:3, 3], wMtip[:3, 3] - 0.3 * axis)
+    assert distances[0] < DRAWN_SHAFT_RADIUS < distances[1]
+    np.testing.assert_array_equal(sim.visible(points, wMtip), [False, True])

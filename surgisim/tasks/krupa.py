@@ -244,13 +244,13 @@ class Krupa(Loop):
 
     def visible(self, wP: np.ndarray, wMtip: np.ndarray, slack: float = 5e-4) -> np.ndarray:
         """For each world point wP (n, 3): True when neither the tissue (ray cast) nor the
-        instrument's shaft (a cylinder of SHAFT_RADIUS from the tip wMtip back SHAFT_LENGTH) lies
-        between the camera and it (truth)."""
+        instrument's shaft (a cylinder of DRAWN_SHAFT_RADIUS, as the camera sees it, from the tip
+        wMtip back SHAFT_LENGTH) lies between the camera and it (truth)."""
         eye = self.wMc[:3, 3]
         hits, _ = self.scene.ray_cast_batch(np.tile(eye, (len(wP), 1)), wP + (wP - eye) * 1e-3)
         hidden = np.linalg.norm(hits - eye, axis=1) < np.linalg.norm(wP - eye, axis=1) - slack   # nan: no hit
         tip = wMtip[:3, 3]
-        return ~hidden & (segment_distances(eye, wP, tip, tip - SHAFT_LENGTH * wMtip[:3, 2]) > SHAFT_RADIUS)
+        return ~hidden & (segment_distances(eye, wP, tip, tip - SHAFT_LENGTH * wMtip[:3, 2]) > DRAWN_SHAFT_RADIUS)
 
     def _truth_px(self, points: list, wMtip: np.ndarray) -> np.ndarray:
         """True pixels (n, 2) of world points (None: absent) seen by the true camera; nan where
