@@ -168,7 +168,7 @@ def cmd_list(_args) -> int:
 
 def cmd_run(args) -> int:
     sc, pairs = _load(args)
-    if args.metrics and not Path(args.metrics).parent.is_dir():
+    if args.metrics and (not Path(args.metrics).parent.is_dir() or Path(args.metrics).is_dir()):
         raise ScenarioError(f"--metrics {args.metrics}: expected a file in an existing folder")
     record, reserved = None, False
     if args.record:
@@ -249,7 +249,14 @@ def _show_failure(failure) -> None:
     line saying what happened to the run."""
     import traceback
 
+    from surgisim.interrupt import BrokenContract
+
     cause = failure.__cause__
+    kept = "the metrics so far above" if failure.metrics is not None else "no metrics could be computed"
+    if isinstance(cause, BrokenContract):    # the message says it all
+        print(f"surgisim: error: the {failure.part} {cause} (at t = {failure.t:.4g} s); the run stopped there: "
+              f"{kept}, the recording kept", file=sys.stderr)
+        return
     tb = cause.__traceback__
     package = str(Path(__file__).resolve().parent)
     frame = tb
@@ -259,7 +266,6 @@ def _show_failure(failure) -> None:
     if failure.t is None:
         print(f"surgisim: error: {failure} (its traceback above): no run", file=sys.stderr)
         return
-    kept = "the metrics so far above" if failure.metrics is not None else "no metrics could be computed"
     print(f"surgisim: error: {failure} (its traceback above); the run stopped there: {kept}, the recording "
           f"kept", file=sys.stderr)
 
@@ -352,8 +358,15 @@ def cmd_sweep(args) -> int:
     return 0
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse's parser, its errors one line (the usage is --help's)."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {message} (--help for the usage)\n")
+
+
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(prog="surgisim", description="Visual servoing of surgical scopes, simulated.")
+    parser = _Parser(prog="surgisim", description="Visual servoing of surgical scopes, simulated.")
     sub = parser.add_subparsers(dest="command", required=True)
     sub.add_parser("list", help="list the scenarios in scenarios/").set_defaults(func=cmd_list)
     run = sub.add_parser("run", help="run a scenario")

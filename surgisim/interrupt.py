@@ -51,6 +51,11 @@ class StopRequests:
         self._saved = {}
 
 
+class BrokenContract(Exception):
+    """A part broke its interface (parts.py) in a way the loop checks, as a controller's command
+    of the wrong length: its message says how, and no traceback of surgisim's is worth showing."""
+
+
 class PartFailure(Exception):
     """A part of a run (its controller, perception or an observer: parts.py) raised, as it was
     built (t None) or at simulated time t, which ended the run. `part` names it (role and import

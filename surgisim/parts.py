@@ -2,7 +2,8 @@
 found from a scenario key by import path.
 
   perception.perceive(frame) -> Measurement   a delivered frame to named measurements;
-  controller.command(t, measurement, encoders) -> command or None (None: hold still);
+  controller.command(t, measurement, encoders) -> command or None (None: hold still); a command
+                                              is the plant's `inputs` numbers (runner.py checks);
   controller.measure(measurement)             optional: every measurement as it arrives (laws that
                                               learn from each frame: Broyden, repetitive, predictors);
   observer.start(sim), .frame(sim, frame, measurement), .state(sim), .close()   all optional;

@@ -46,7 +46,7 @@ from surgisim.camera.model import Intrinsics, column_major, gl_projection, gl_vi
 from surgisim.errors import ScenarioError, loading
 from surgisim.faults import FaultInjector
 from surgisim.fields import resolve
-from surgisim.interrupt import PartFailure, building
+from surgisim.interrupt import BrokenContract, PartFailure, building
 from surgisim.kinematics.rcm import FulcrumHolder
 from surgisim.linalg import homogeneous, rpy_matrix
 from surgisim.parts import find_class
@@ -408,6 +408,9 @@ class Loop:
         else:
             with self.guarded("controller", self.controller):
                 command = self.command()
+                if command is not None and np.shape(command) != (self.plant.inputs,):
+                    raise BrokenContract(f"returned a command of shape {np.shape(command)}: expected None or "
+                                         f"{self.plant.inputs} numbers, the inputs of its plant ({type(self.plant).__name__})")
         if command is not None and not np.all(np.isfinite(command)):  # never let a NaN reach the plant
             command = None
             self.rejected_commands += 1

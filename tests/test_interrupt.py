@@ -131,6 +131,25 @@ def test_a_part_that_raises_is_named_with_the_users_traceback(tmp_path, capsys, 
     assert max(_sim_times(record)) >= 0.5                          # the recording up to the failure
 
 
+def test_a_command_of_the_wrong_length_is_one_line_naming_the_law(tmp_path, capsys, monkeypatch):
+    """A law returning three joint rates to the 4-input holder: the run stops at its first command,
+    one line says what it returned and what the plant takes, no traceback; metrics kept."""
+    (tmp_path / "mylab_short.py").write_text("import numpy as np\n\nclass Three:\n"
+                                             "    def __init__(self, params, context):\n        pass\n\n"
+                                             "    def command(self, t, measurement, encoders):\n"
+                                             "        return np.zeros(3)\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    metrics = tmp_path / "m.json"
+    code = main(["run", "laparoscope_centering", "--duration", "1", "--no-record", "--metrics", str(metrics),
+                 "--set", 'controller.law="mylab_short:Three"'])
+    err = capsys.readouterr().err
+    assert code == 1
+    assert "Traceback" not in err
+    assert ("the controller mylab_short:Three returned a command of shape (3,): expected None or 4 numbers, the "
+            "inputs of its plant (FulcrumPlant) (at t = 0 s)") in err
+    assert json.loads(metrics.read_text())["failed_part"] == "controller mylab_short:Three"
+
+
 def test_a_part_that_cannot_be_built_is_named_with_the_users_traceback(tmp_path, capsys, monkeypatch):
     (tmp_path / "mylab_build.py").write_text("class NoArgs:\n    def command(self, t, measurement, encoders):\n        pass\n")
     monkeypatch.syspath_prepend(str(tmp_path))

@@ -117,12 +117,21 @@ def test_console_script_gives_no_traceback(tmp_path):
 
 @pytest.mark.parametrize("option, path, message", [
     ("--metrics", "/nonexistent/dir/m.json", "expected a file in an existing folder"),
+    ("--metrics", "/", "expected a file in an existing folder"),        # a folder, refused before the run too
     ("--record", "/dev/null/x.rrd", "cannot create its folder"),
 ])
 def test_output_paths_are_checked_before_the_run(capsys, option, path, message):
     code = main(["run", "laparoscope_centering", option, path] + (["--no-record"] if option == "--metrics" else []))
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1 and message in err[0]
+
+
+def test_a_malformed_option_is_one_line_and_exits_2(capsys):
+    with pytest.raises(SystemExit) as stop:
+        main(["run", "laparoscope_centering", "--seed", "abc"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert stop.value.code == 2
+    assert err == ["surgisim run: error: argument --seed: invalid int value: 'abc' (--help for the usage)"]
 
 
 def test_a_recording_folder_is_created(tmp_path):

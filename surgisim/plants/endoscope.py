@@ -36,6 +36,8 @@ class CableEndoscope:
     """seed: where in the play each cable starts, with cables.initial_play "drawn" (its own random
     stream of the seed)."""
 
+    inputs = 2      # a command's length: the two motors' angles (rad)
+
     def __init__(self, scene, source: str, endoscope, cables, seed: int = 0):
         self.scene = scene
         self.config = endoscope

@@ -8,6 +8,8 @@ import pinocchio as pin
 
 
 class FreeCamera:
+    inputs = 6      # a command's length: the camera's twist (v m/s, w rad/s; camera frame)
+
     def __init__(self, wMc: np.ndarray):
         self.wMc = wMc
         self.twist = np.zeros(6)

@@ -37,6 +37,8 @@ class FulcrumPlant:
     its kinematics are about (the camera, the instrument tip), chosen by the scenario key
     frame_key; seed the run's (run.seed), for the encoders' noise."""
 
+    inputs = 4      # a command's length: the joint rates (pitch, yaw rad/s, insertion m/s, roll rad/s)
+
     def __init__(self, scene, source: str, cfg, key: str, tool_frame: str, frame_key: str, seed: int):
         self.scene = scene
         self.wMt = homogeneous(rpy_matrix(np.radians(cfg.trocar_rpy_deg)), cfg.trocar_xyz)
