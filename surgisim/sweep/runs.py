@@ -66,13 +66,10 @@ def one_run(scenario: str, overrides: tuple[str, ...]) -> dict:
     'error', or 'interrupted': SIGINT or SIGTERM ended it early, its metrics those so far), the
     failed criteria ('; '-separated), the error, the wall time (s, loading to closing) and the
     metrics (none on an error)."""
-    import cv2
-
     from surgisim.interrupt import StopRequests
     from surgisim.scenario import load
     from surgisim.tasks import make_simulation
 
-    cv2.setNumThreads(1)
     start = time.perf_counter()
     result = {"status": "error", "failed": "", "error": "", "metrics": {}}
     try:

@@ -5,16 +5,22 @@ a frame's lights, spots and marks cover a small part of it (BENCHMARKS.md, stop 
 caller's windows around its regions stay inside it) and starts on even pixels, so that the
 labelling's 2x2 blocks, and so the regions' order, are the whole image's. Statistics and
 centroids come in the whole image's pixels, the centroids to the bit: OpenCV's are an integer
-sum over the area, recovered from the box's and shifted exactly. The box is labelled in one
-thread: OpenCV 5.1's parallel labelling (stripes of rows, one per thread) crashed krupa_retrieval
-now and then on these small boxes (a segmentation fault or a corrupted heap inside the call,
-with two runs at once on two cores; cf. opencv/opencv#16410 and #27568), and one thread is
-faster on them too.
+sum over the area, recovered from the box's and shifted exactly.
+
+OpenCV runs in one thread in every surgisim process, set once when this module is imported (a
+sweep's processes are the parallelism). Its parallel labelling (stripes of rows, one per thread)
+crashed krupa_retrieval now and then on these small boxes (cf. opencv/opencv#16410 and #27568);
+switching to one thread around each call instead, as stop 29 did, rebuilt OpenCV's thread pool
+twice a frame, and the heap was then found corrupted now and then further on (in PyBullet's ray
+casts, 2 of 13 runs of tests/test_calibration.py). One thread gives the same bits, and is as fast
+on these small images.
 """
 from dataclasses import dataclass
 
 import cv2
 import numpy as np
+
+cv2.setNumThreads(1)   # module docstring
 
 
 @dataclass(frozen=True)
@@ -37,13 +43,8 @@ def regions(mask: np.ndarray, margin: int = 0) -> Regions:
     if bw == 0:
         return Regions(np.zeros((0, 0), np.int32), (0, 0), np.zeros((0, 5), int), np.zeros((0, 2)))
     ox, oy = max(bx - margin, 0) & ~1, max(by - margin, 0) & ~1
-    threads = cv2.getNumThreads()
-    cv2.setNumThreads(1)        # OpenCV's parallel labelling corrupted memory on small boxes (below)
-    try:
-        _, labels, stats, centroids = cv2.connectedComponentsWithStats(
-            mask[oy:min(by + bh + margin, H), ox:min(bx + bw + margin, W)], connectivity=8)
-    finally:
-        cv2.setNumThreads(threads)
+    _, labels, stats, centroids = cv2.connectedComponentsWithStats(
+        mask[oy:min(by + bh + margin, H), ox:min(bx + bw + margin, W)], connectivity=8)
     stats, area = stats[1:], stats[1:, 4:5]
     sums = np.rint(centroids[1:] * area) + area * np.array([ox, oy])    # integers, exact in doubles
     return Regions(labels, (ox, oy), stats + [ox, oy, 0, 0, 0], sums / area)
