@@ -35,10 +35,11 @@ def follow(params: GpcParams, target, true_lag_s: float, seconds: float = 3.0, f
         else:
             w = target(t + PERIOD * np.arange(params.horizon + 1))[:, None]
             controller.observe(w)
-            u = controller.command(x, w)
-        controller.issued(u)
+            u = controller.command(x, w, pending)
         pending.append(u)
-        x, r = step(plant, x, r, pending.popleft())
+        arriving = pending.popleft()
+        controller.issued(arriving)
+        x, r = step(plant, x, r, arriving)
         if k >= steps - round(1.0 / PERIOD):
             errors.append(target(t + PERIOD) - x[0])
             values.append(target(t + PERIOD))

@@ -87,10 +87,13 @@ class Compensator:
         self.d0 = np.full(m, np.nan)       # each row's first sample: the predictors see d - d0
         self.last_prediction: tuple | None = None   # (time predicted for, d_hat) at the last command
         self.d_rate = np.zeros(m)                    # d_hat's rate, low-passed (the feed-forward's)
-        self._issued: deque = deque(maxlen=params.pending) if params.pending else None
+        # the commands issued and not acting yet, oldest first (zeros before the first)
+        self._issued: deque = deque([np.zeros(len(x_ref))] * params.pending, maxlen=params.pending) if params.pending else None
         self.unlocked_s = 0.0                        # predictive or gpc commands given by feedback's law
-        if params.mode == "gpc" and (params.gpc is None or not all(hasattr(q, "predict_series") for q in predictors)):
-            raise ValueError("mode gpc: expected its GpcParams and harmonic predictors (predict_series)")
+        if params.mode == "gpc" and (params.gpc is None or params.gpc.delay != params.pending
+                                     or not all(hasattr(q, "predict_series") for q in predictors)):
+            raise ValueError("mode gpc: expected its GpcParams, their delay the commands pending, and harmonic "
+                             "predictors (predict_series)")
         self.gpc = Gpc(params.gpc, m) if params.mode == "gpc" else None
         self.trust = PredictionTrust(m, params.lead_s, params.lead_s + 1.0 / params.gain, params.sample_s,
                                      params.trust_memory_s)
@@ -141,15 +144,16 @@ class Compensator:
             self.unlocked_s += p.period_s if p.mode != "feedback" else 0.0
             x_dot = p.gain * self.J_inv @ (p.y_star - self.y_last)
         elif self.gpc is not None:
-            x_dot = self.gpc.command(x, w)
+            x_dot = self.gpc.command(x, w, self._issued or ())
         else:
             x_goal = self.x_ref + self.J_inv @ (p.y_star - d)
             x_ahead = x + p.period_s * sum(self._issued) if self._issued else x
             x_dot = -self.J_inv @ self.d_rate + p.gain * (x_goal - x_ahead)
+        arriving = self._issued[0] if self._issued else x_dot
         if self._issued is not None:   # every command issued, zeros included
             self._issued.append(x_dot)
         if self.gpc is not None:
-            self.gpc.issued(x_dot)
+            self.gpc.issued(arriving)
         return x_dot
 
 

@@ -96,8 +96,9 @@ def _gains(p: GpcParams) -> tuple[np.ndarray, np.ndarray]:
 
 
 class Gpc:
-    """The law's state, per axis: the model's rate, the commands in flight, the target's rate
-    u_ref_0 (module docstring)."""
+    """The law's state, per axis: the model's rate and the target's rate u_ref_0 (module
+    docstring). The commands in flight are the caller's: the D issued before this one, oldest
+    first, to command(); the one reaching the drive each period to issued()."""
 
     def __init__(self, params: GpcParams, n: int):
         p = params
@@ -107,7 +108,6 @@ class Gpc:
         self.params = params
         self.G, self.K = _gains(params)
         self.rate = np.zeros(n)
-        self.in_flight: deque = deque([np.zeros(n)] * params.delay, maxlen=max(params.delay, 1))
         self.previous: np.ndarray | None = None      # w_{D+1} as last observed
         self.target_rate = np.zeros(n)               # u_ref_0
 
@@ -121,21 +121,20 @@ class Gpc:
             self.target_rate = self.target_rate + p.period_s / (p.period_s + p.lag_s) * (realised - self.target_rate)
         self.previous = w[p.delay + 1]
 
-    def command(self, x: np.ndarray, w: np.ndarray) -> np.ndarray:
-        """The input rates (n,) at encoders x (n,) for the targets w (N + 1, n) this step observed."""
+    def command(self, x: np.ndarray, w: np.ndarray, in_flight) -> np.ndarray:
+        """The input rates (n,) at encoders x (n,) for the targets w (N + 1, n) this step observed,
+        the D commands in flight (oldest first) still to reach the drive."""
         p = self.params
         zero = np.zeros_like(x)
-        free = _run(p, x, self.rate, list(self.in_flight)[:p.delay] + [zero] * (p.horizon - p.delay))
+        free = _run(p, x, self.rate, list(in_flight) + [zero] * (p.horizon - p.delay))
         u_ref = np.diff(w, axis=0)[p.delay:p.delay + p.control_horizon] / p.period_s
         u_ref[0] = self.target_rate
         return u_ref[0] + self.K @ (w[1:] - free - self.G @ u_ref)
 
-    def issued(self, u: np.ndarray) -> None:
-        """The command issued this step, whichever law gave it: the model advances one period."""
-        arriving = self.in_flight[0] if self.params.delay else u
+    def issued(self, arriving: np.ndarray) -> None:
+        """The command reaching the drive this period (issued D periods ago, whichever law gave
+        it): the model's rate advances one period."""
         _, self.rate = step(self.params, np.zeros_like(self.rate), self.rate, arriving)
-        if self.params.delay:
-            self.in_flight.append(np.array(u, dtype=float))
 
 
 def step_response_time(p: GpcParams, steps: int = 400) -> float:
@@ -146,10 +145,10 @@ def step_response_time(p: GpcParams, steps: int = 400) -> float:
     w = np.ones((p.horizon + 1, 1))
     for k in range(steps):
         law.observe(w)
-        u = law.command(x, w)
-        law.issued(u)
-        pending.append(u)
-        x, r = step(p, x, r, pending.popleft())
+        pending.append(law.command(x, w, pending))
+        arriving = pending.popleft()
+        law.issued(arriving)
+        x, r = step(p, x, r, arriving)
         if x[0] >= 1 - np.exp(-1):
             return (k + 1) * p.period_s
     return np.inf
