@@ -190,7 +190,9 @@ def cmd_run(args) -> int:
         if reserved:
             record.unlink(missing_ok=True)     # no run, no recording
         raise
-    print(f"{sc.name}: {sc.description}", file=sys.stderr)
+    changed = [text for text, option in pairs if option.startswith("--set")]   # the description is the file's
+    print(f"{sc.name}: {sc.description}" + (f" (changed by --set: {', '.join(changed)})" if changed else ""),
+          file=sys.stderr)
     settle = TASKS[sc.task].settle_s
     if settle is not None and sc.run.duration_s <= settle(sc):
         print(f"note: the run ends at {sc.run.duration_s:g} s, before the task's settled metrics start "
@@ -210,7 +212,7 @@ def cmd_run(args) -> int:
         print(f"\ninterrupted by {interrupted} at t = {sim.t:.4g} s: the metrics so far", file=sys.stderr)
     _report(metrics, args.metrics, record, interrupted=interrupted, failed_part=failure and failure.part)
     if failure is not None:
-        _show_failure(failure)
+        _show_failure(failure, recorded=record is not None)
         return 1
     if interrupted:
         print("[expect] not evaluated: the run did not reach its end", file=sys.stderr)
@@ -244,18 +246,19 @@ def _report(metrics: dict | None, metrics_path: str | None, record: Path | None,
         print(f"recording: {record}  (open it with: {viewer if viewer.exists() else 'rerun'} {record})")
 
 
-def _show_failure(failure) -> None:
+def _show_failure(failure, recorded: bool) -> None:
     """The part's own traceback from its first frame outside surgisim (the user's lines), then one
-    line saying what happened to the run."""
+    line saying what happened to the run (and to its recording, if it was recorded)."""
     import traceback
 
     from surgisim.interrupt import BrokenContract
 
     cause = failure.__cause__
     kept = "the metrics so far above" if failure.metrics is not None else "no metrics could be computed"
+    kept += ", the recording kept" if recorded else ""
     if isinstance(cause, BrokenContract):    # the message says it all
         print(f"surgisim: error: the {failure.part} {cause} (at t = {failure.t:.4g} s); the run stopped there: "
-              f"{kept}, the recording kept", file=sys.stderr)
+              f"{kept}", file=sys.stderr)
         return
     tb = cause.__traceback__
     package = str(Path(__file__).resolve().parent)
@@ -266,8 +269,7 @@ def _show_failure(failure) -> None:
     if failure.t is None:
         print(f"surgisim: error: {failure} (its traceback above): no run", file=sys.stderr)
         return
-    print(f"surgisim: error: {failure} (its traceback above); the run stopped there: {kept}, the recording "
-          f"kept", file=sys.stderr)
+    print(f"surgisim: error: {failure} (its traceback above); the run stopped there: {kept}", file=sys.stderr)
 
 
 def cmd_snapshot(args) -> int:
@@ -422,7 +424,7 @@ def main(argv=None) -> int:
         print(f"surgisim: error: {exc}", file=sys.stderr)
         return 2
     except PartFailure as exc:    # a user's part raised as it was built
-        _show_failure(exc)
+        _show_failure(exc, recorded=False)
         return 1
     except KeyboardInterrupt:     # Ctrl-C outside a run's steps (loading, building the world)
         print("\ninterrupted", file=sys.stderr)

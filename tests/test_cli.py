@@ -146,3 +146,13 @@ def test_a_run_shorter_than_the_settling_says_so_at_the_start(capsys):
     settle = settle_s(load("breathing_laparoscope"))   # start + ramp + 3 breaths of its motion
     assert f"note: the run ends at 0.2 s, before the task's settled metrics start ({settle:g} s)" in err, err
     assert settle > 5.0
+
+
+def test_the_runs_first_line_names_what_set_changed_beside_the_files_description(capsys):
+    """The description is the file's ("2-DOF IBVS"); a --set that changes the law says so beside it
+    (--seed and --duration are named by their options, not listed)."""
+    main(["run", "laparoscope_centering", "--duration", "0.05", "--no-record", "--seed", "3",
+          "--set", "controller.dof=4"])
+    err = capsys.readouterr().err
+    line = next(x for x in err.splitlines() if x.startswith("laparoscope_centering: "))
+    assert "(2-DOF IBVS)" in line and line.endswith("(changed by --set: controller.dof=4)"), line

@@ -121,6 +121,7 @@ def test_a_part_that_raises_is_named_with_the_users_traceback(tmp_path, capsys, 
     err = capsys.readouterr().err
     assert code == 1
     assert "the controller mylab:Boom raised at t = 0.52 s" in err
+    assert err.strip().endswith("the run stopped there: the metrics so far above, the recording kept")
     trace = err[err.index("Traceback"):]
     assert 'mylab.py", line 10, in command' in trace and 'mylab.py", line 14, in steer' in trace
     assert "return 1 / 0" in trace and "ZeroDivisionError" in trace
@@ -147,6 +148,7 @@ def test_a_command_of_the_wrong_length_is_one_line_naming_the_law(tmp_path, caps
     assert "Traceback" not in err
     assert ("the controller mylab_short:Three returned a command of shape (3,): expected None or 4 numbers, the "
             "inputs of its plant (FulcrumPlant) (at t = 0 s)") in err
+    assert err.strip().endswith("the run stopped there: the metrics so far above")   # --no-record: none kept
     assert json.loads(metrics.read_text())["failed_part"] == "controller mylab_short:Three"
 
 
