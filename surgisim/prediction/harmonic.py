@@ -41,6 +41,7 @@ without (docs/physiology.md has the runs). Only at that first move: later change
 followed on states that hold the motion (a rate step moves the rate within two estimates,
 period.py). `reopened` counts the reopenings (0 or 1).
 """
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -61,13 +62,18 @@ class OscillatorBank:
     initial_std: float = 1e-2
 
 
-def transition(omegas: np.ndarray, harmonics: tuple[int, ...], h: float) -> np.ndarray:
-    """State transition over h seconds: block-diagonal Rot(k omega_c h) per harmonic, 1 for the bias."""
+@functools.lru_cache(maxsize=64)
+def transition(omegas: tuple[float, ...], harmonics: tuple[int, ...], h: float) -> np.ndarray:
+    """State transition over h seconds: block-diagonal Rot(k omega_c h) per harmonic, 1 for the bias.
+    Remembered for the last arguments asked for (read-only): every sample asks for the sample
+    period's, every command for the same horizon on each axis, whose predictors share their
+    trackers and so their rates."""
     angles = np.concatenate([np.arange(1, n + 1) * w * h for w, n in zip(omegas, harmonics)])
     c, s = np.cos(angles), np.sin(angles)
     F = np.eye(2 * angles.size + 1)
     i = 2 * np.arange(angles.size)
     F[i, i], F[i, i + 1], F[i + 1, i], F[i + 1, i + 1] = c, -s, s, c
+    F.flags.writeable = False
     return F
 
 
@@ -99,7 +105,6 @@ class HarmonicPredictor:
         self._component = np.zeros((len(bands), n + 1))
         for c, (lo, hi) in enumerate(zip(ends[:-1], ends[1:])):
             self._component[c, lo:hi:2] = 1.0
-        self._omegas, self._transitions = None, {}    # {h: transition(h)} at the rates _omegas
         self._nominal = self.trackers[0].omega
         self._on_nominal = len(bands) == 1            # a one-band bank, still on its nominal rate
         self.reopened = 0                             # (module docstring)
@@ -118,18 +123,8 @@ class HarmonicPredictor:
         return np.array([t.omega for t in self.trackers])
 
     def _transition(self, h: float) -> np.ndarray:
-        """transition() at the tracked rates over h s, kept until a rate changes (a tracker's
-        estimate, every few samples) for the sample period (asked for every sample) and the first
-        few other h's asked for (a law's fixed lead; horizons that vary are made each time)."""
-        omegas = self.omegas
-        if not np.array_equal(omegas, self._omegas):
-            self._omegas, self._transitions = omegas, {}
-        F = self._transitions.get(h)
-        if F is None:
-            F = transition(omegas, self.bank.harmonics, h)
-            if h == self.dt or len(self._transitions) < 8:
-                self._transitions[h] = F
-        return F
+        """transition() at the tracked rates over h s."""
+        return transition(tuple(t.omega for t in self.trackers), self.bank.harmonics, h)
 
     def _reopen_moved(self) -> None:
         """Reopen a one-band bank whose harmonics moved to other states when it left its nominal
