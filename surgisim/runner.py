@@ -117,7 +117,7 @@ def load_phantom(scene: Scene, sc: Scenario) -> tuple[np.ndarray, int, MovingOrg
     motion = sc.sections.get("motion")
     with loading(sc.source, "motion"):
         organ = MovingOrgan(scene, wMo, motion and motion_from_section(motion, sc.run.seed, sc.run.duration_s + 1.0),
-                            motion.start_s if motion else 0.0, motion.ramp_s if motion else 0.0)
+                            motion.start_s if motion else 0.0, motion.ramp_s if motion else 0.0, sc.run.physics_dt_s)
     return wMo, organ_body, organ
 
 

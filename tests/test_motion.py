@@ -338,6 +338,24 @@ def test_moving_organ_ramps_in_and_carries_its_marks():
         scene.close()
 
 
+
+def test_the_organ_evaluates_its_motion_ahead_on_the_loops_step_grid(monkeypatch):
+    """MovingOrgan with the loop's step: the times n * step_s (as the loop counts them) are
+    evaluated fifty at a time and pose the organ as one time alone does (within a few 1e-18 m:
+    the array call's rounding); a time off the grid is evaluated alone, to the bit."""
+    from surgisim.world import phantom
+    from surgisim.world.phantom import MovingOrgan
+
+    motion = make_motion(MotionConfig(Breathing(Rhythm(0.3)), Heartbeat(Rhythm(1.4)), seed=5))
+    calls = []
+    parts = phantom.mo.parts
+    monkeypatch.setattr(phantom.mo, "parts", lambda m, t: calls.append(np.ndim(t)) or parts(m, t))
+    ahead, alone = (MovingOrgan(None, np.eye(4), motion, 1.0, 1.0, step) for step in (0.002, 0.0))
+    for n in range(1000, 1120):
+        assert np.allclose(ahead.pose(n * 0.002), alone.pose(n * 0.002), rtol=0, atol=1e-15)
+    assert calls.count(1) == 3 and calls.count(0) == 120        # 120 steps in three calls of 50; alone, one each
+    assert np.array_equal(ahead.pose(2.0005), alone.pose(2.0005))
+
 def test_drive_response_time_constant_and_acceleration_limit():
     from surgisim.kinematics.joints import respond
 

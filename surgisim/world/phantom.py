@@ -75,13 +75,22 @@ class MovingOrgan:
     smoothstep ramp from start_s over ramp_s (0 before: the organ is still; 1 after): the
     translation of its centre, and its rotation's angle about that centre. Bodies attached at their rest pose keep their pose in
     the organ frame. Truth: pose(t) is what the world shows; nothing reads it for control.
+
+    step_s (s, 0: none): the loop's physics step. At a time on its grid (t = n step_s, as the loop
+    counts it) the motion is evaluated for AHEAD_STEPS steps at once, one array call in place of
+    one per step (world/motion.py's model costs the same for one time or fifty); other times
+    (a blurred frame's, the metrics') are evaluated alone.
     """
 
-    def __init__(self, scene, wMr: np.ndarray, motion: mo.Motion | None, start_s: float = 0.0, ramp_s: float = 0.0):
+    AHEAD_STEPS = 50
+
+    def __init__(self, scene, wMr: np.ndarray, motion: mo.Motion | None, start_s: float = 0.0, ramp_s: float = 0.0,
+                 step_s: float = 0.0):
         self.scene, self.wMr, self.motion = scene, wMr, motion
-        self.start_s, self.ramp_s = start_s, ramp_s
+        self.start_s, self.ramp_s, self.step_s = start_s, ramp_s, step_s
         self.bodies: list[tuple[int, np.ndarray]] = []   # (body id, rMb)
         self._posed: tuple | None = None                   # (t, wMo) of the last update
+        self._ahead: dict = {}                             # {t: (translation, rotation)} on the step grid
 
     def attach(self, body: int, wMb_rest: np.ndarray) -> None:
         self.bodies.append((body, np.linalg.inv(self.wMr) @ wMb_rest))
@@ -99,13 +108,26 @@ class MovingOrgan:
         a = self.ramp(t) if self.motion is not None else 0.0
         if a == 0.0:
             return np.eye(4)
-        p = mo.parts(self.motion, t)
+        translation, rotation = self._parts(t)
         c = np.asarray(self.motion.centre)
-        R = pin.exp3(a * pin.log3(p.rotation))
+        R = pin.exp3(a * pin.log3(rotation))
         out = np.eye(4)
         out[:3, :3] = R
-        out[:3, 3] = a * p.translation + c - R @ c     # the rotation about the centre, scaled
+        out[:3, 3] = a * translation + c - R @ c     # the rotation about the centre, scaled
         return out
+
+    def _parts(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """The motion's translation (3,) and rotation (3, 3) at t (see the class docstring)."""
+        if t in self._ahead:
+            return self._ahead[t]
+        n = round(t / self.step_s) if self.step_s > 0 else 0
+        if n * self.step_s != t or n == 0:
+            p = mo.parts(self.motion, t)
+            return p.translation, p.rotation
+        times = (n + np.arange(self.AHEAD_STEPS)) * self.step_s
+        p = mo.parts(self.motion, times)
+        self._ahead = dict(zip(times.tolist(), zip(p.translation, p.rotation)))
+        return self._ahead[t]
 
     def pose(self, t: float) -> np.ndarray:
         """wMo(t); the pose update() last set is reused for its time (truth and the world agree)."""
