@@ -38,6 +38,7 @@ within two estimates without a loss of lock, while acquiring on more keeps out f
 the window's still start and ramp (docs/physiology.md). Units: the signal's own, seconds, rad/s.
 """
 import numpy as np
+from numpy.lib.stride_tricks import sliding_window_view
 
 from surgisim.prediction.bands import Band, butterworth, filter_step
 
@@ -57,13 +58,14 @@ def estimate_period(x: np.ndarray, dt: float, min_s: float, max_s: float,
     if hi - lo < 2:
         return None
     lags = np.arange(lo - 1, hi + 2)
-    r = np.empty(len(lags))
-    for i, lag in enumerate(lags):
-        w = max(2, round(segment * hi))
-        recent = x[-(lag + w):] - x[-(lag + w):].mean(axis=0)
-        a, b = recent[lag:], recent[:w]
-        denominator = np.sqrt(np.sum(a * a) * np.sum(b * b))
-        r[i] = np.sum(a * b) / denominator if denominator > 0 else 0.0
+    w = max(2, round(segment * hi))
+    # For every lag at once: the last lag + w samples' mean (from the sums of the last k samples),
+    # removed from the newest w (a) and from the w that came lag before them (b).
+    means = (np.cumsum(x[::-1], axis=0)[lags + w - 1] / (lags + w)[:, None])[:, :, None]   # (lags, channels, 1)
+    a = x[-w:].T - means
+    b = sliding_window_view(x, w, axis=0)[len(x) - lags - w] - means                       # (lags, channels, w)
+    denominator = np.sqrt(np.sum(a * a, axis=(1, 2)) * np.sum(b * b, axis=(1, 2)))
+    r = np.divide(np.sum(a * b, axis=(1, 2)), denominator, out=np.zeros(len(lags)), where=denominator > 0)
     peaks = [i for i in range(1, len(r) - 1) if r[i] >= r[i - 1] and r[i] > r[i + 1] and r[i] >= min_correlation]
     if not peaks:
         return None
