@@ -70,7 +70,8 @@ def find_class(spec: str, key: str, where: str) -> type:
     try:
         module = _import(module_name, folders)
     except ModuleNotFoundError as exc:
-        raise ScenarioError(f"{where}: {key}: no module {exc.name!r} (from {spec!r})") from None
+        looked = " or ".join(dict.fromkeys(str(f) for f in folders))
+        raise ScenarioError(f"{where}: {key}: no module {exc.name!r} (from {spec!r}) on the path, in {looked}") from None
     except Exception as exc:   # the user's module fails on import: say where, in one line
         raise ScenarioError(f"{where}: {key}: importing {module_name!r} failed: {type(exc).__name__}: {exc}") from None
     cls = getattr(module, name, None)

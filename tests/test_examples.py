@@ -51,7 +51,8 @@ def test_a_users_law_and_observer_are_one_line_errors_when_wrong(examples, tmp_p
     monkeypatch.chdir(tmp_path)   # a user's module in the current folder
     for override, expected in (("controller.law=my_controller:Nope", "controller.law: expected a class 'Nope'"),
                                ("controller.law=bad_law:NoCommand", "controller.law: expected a class with a command("),
-                               ("controller.law=nowhere:Law", "controller.law: no module 'nowhere'"),
+                               ("controller.law=nowhere:Law", "controller.law: no module 'nowhere' (from 'nowhere:Law') "
+                                                              f"on the path, in {ROOT / 'scenarios'} or {tmp_path}"),
                                ("controller.law=my_controller", 'controller.law: expected "package.module:Class"'),
                                ("controller.gainn=3", "unknown key controller.gainn"),
                                ('run.observers=["my_metric:Missing"]', "run.observers: expected a class 'Missing'")):
