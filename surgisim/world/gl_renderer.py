@@ -26,7 +26,10 @@ where K projects it (camera/model.py, tests/test_gl_renderer.py).
 
 One EGL context per process (egl_context), made with LP_NUM_THREADS=1: Mesa's llvmpipe
 rasterizes in one thread of its own, tile by tile in a fixed order, and a scene renders
-bit-identically run after run. A frame is started (GLRenderer.start: its draws issued and flushed
+bit-identically run after run. Mesa's disk shader cache is off (MESA_SHADER_CACHE_DISABLE): its
+writer thread was found waiting with the main thread inside Mesa in a test process that hung (a
+second suite running beside the first, sharing the cache), and a shader compiled again costs
+milliseconds once per process. A frame is started (GLRenderer.start: its draws issued and flushed
 to that thread) and read back when it is needed (the function start returns), so the loop's own
 work runs while it is drawn: a camera frame is read when vision receives it, after its latency
 (camera/acquisition.py). A renderer reads its frame in flight back before it draws the next.
@@ -112,10 +115,11 @@ _CONTEXT: dict = {}     # "context": the process's moderngl.Context, or "error":
 
 def egl_context():
     """The process's one standalone EGL context (moderngl), made at the first call with
-    LP_NUM_THREADS=1 (llvmpipe rasterizes in one thread beside the caller); raises GLUnavailable
-    with the reason."""
+    LP_NUM_THREADS=1 (llvmpipe rasterizes in one thread beside the caller) and Mesa's disk shader
+    cache off (module docstring); raises GLUnavailable with the reason."""
     if not _CONTEXT:
         os.environ["LP_NUM_THREADS"] = "1"
+        os.environ["MESA_SHADER_CACHE_DISABLE"] = "true"   # module docstring
         try:
             import moderngl
 
