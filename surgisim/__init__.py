@@ -5,6 +5,13 @@ Frames, units and signs follow the conventions in README.md: SI units, OpenCV ca
 """
 from pathlib import Path
 
+import cv2
+
+# OpenCV in one thread in every surgisim process, set where any surgisim import passes first (a
+# sweep's processes are the parallelism): its parallel labelling corrupted memory now and then on
+# small images (cf. opencv/opencv#16410 and #27568; BENCHMARKS.md, stop 30). Same bits, as fast.
+cv2.setNumThreads(1)
+
 __version__ = "0.1.0"
 
 #: Repository root in a checkout: holds robots/, phantoms/ and scenarios/ next to the package. An

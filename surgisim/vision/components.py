@@ -7,20 +7,12 @@ labelling's 2x2 blocks, and so the regions' order, are the whole image's. Statis
 centroids come in the whole image's pixels, the centroids to the bit: OpenCV's are an integer
 sum over the area, recovered from the box's and shifted exactly.
 
-OpenCV runs in one thread in every surgisim process, set once when this module is imported (a
-sweep's processes are the parallelism). Its parallel labelling (stripes of rows, one per thread)
-crashed krupa_retrieval now and then on these small boxes (cf. opencv/opencv#16410 and #27568);
-switching to one thread around each call instead, as stop 29 did, rebuilt OpenCV's thread pool
-twice a frame, and the heap was then found corrupted now and then further on (in PyBullet's ray
-casts, 2 of 13 runs of tests/test_calibration.py). One thread gives the same bits, and is as fast
-on these small images.
+OpenCV runs in one thread in every surgisim process (surgisim/__init__.py says why).
 """
 from dataclasses import dataclass
 
 import cv2
 import numpy as np
-
-cv2.setNumThreads(1)   # module docstring
 
 
 @dataclass(frozen=True)
