@@ -6,6 +6,7 @@ state every physics step); nothing here integrates dynamics. World frame w: metr
 A scene renders with PyBullet's TinyRenderer ("tiny") or with OpenGL ("gl", world/gl_renderer.py:
 the same image, drawn by Mesa over EGL); "auto" is gl where this process can make an EGL context.
 """
+import functools
 import weakref
 from dataclasses import dataclass
 from pathlib import Path
@@ -13,6 +14,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from surgisim.linalg import quaternion_matrices
 from surgisim.quiet import quiet_c_output
 from surgisim.world import gl_renderer
 
@@ -51,6 +53,14 @@ class Scene:
             gl_renderer.egl_context()          # no context: GLUnavailable before anything is made
         with quiet_c_output():
             self.client = BulletClient(connection_mode=pb.DIRECT)
+        # The calls of every step bound to this client: BulletClient looks each call up anew
+        # (a few microseconds a call, several times the call itself).
+        cid = self.client._client
+        self._reset_base = functools.partial(pb.resetBasePositionAndOrientation, physicsClientId=cid)
+        self._reset_joints = functools.partial(pb.resetJointStatesMultiDof, physicsClientId=cid)
+        self._link_states = functools.partial(pb.getLinkStates, computeForwardKinematics=True, physicsClientId=cid)
+        self._ray_test = functools.partial(pb.rayTest, physicsClientId=cid)
+        self._ray_test_batch = functools.partial(pb.rayTestBatch, physicsClientId=cid)
         # What the GL renderer cannot read back from PyBullet: the textures' files and the meshes
         # made from vertices, by body.
         self.textures: dict[int, Path] = {}
@@ -142,12 +152,12 @@ class Scene:
 
     def set_pose(self, body: int, wMb: np.ndarray) -> None:
         """Place a body's base frame at wMb (world, metres)."""
-        self.client.resetBasePositionAndOrientation(body, wMb[:3, 3].tolist(), _quaternion(wMb[:3, :3]))
+        self._reset_base(body, wMb[:3, 3].tolist(), _quaternion(wMb[:3, :3]))
 
     def set_joints(self, body: int, q: np.ndarray) -> None:
-        """Reset the first len(q) joints (URDF order; rad or m) without dynamics."""
-        for j, qj in enumerate(q):
-            self.client.resetJointState(body, j, float(qj))
+        """Reset the first len(q) joints (URDF order; rad or m), their rates to zero, without
+        dynamics (one call: the links' poses are updated once)."""
+        self._reset_joints(body, list(range(len(q))), [[qj] for qj in np.asarray(q, dtype=float).tolist()])
 
     def link_frame(self, body: int, link: int) -> tuple[np.ndarray, np.ndarray]:
         """World position and rotation matrix of a link's inertial frame.
@@ -159,14 +169,14 @@ class Scene:
 
     def link_frames(self, body: int, links: list[int]) -> list[tuple[np.ndarray, np.ndarray]]:
         """link_frame of several links of a body, in one call."""
-        states = self.client.getLinkStates(body, links, computeForwardKinematics=True)
-        return [(np.array(state[0]), np.array(self.client.getMatrixFromQuaternion(state[1])).reshape(3, 3))
-                for state in states]
+        states = self._link_states(body, links)
+        rotations = quaternion_matrices([state[1] for state in states])
+        return [(np.array(state[0]), R) for state, R in zip(states, rotations)]
 
     # --- sensing ----------------------------------------------------------------------------
     def ray_cast(self, a: np.ndarray, b: np.ndarray):
         """First hit on the segment a -> b: (point, normal) in the world, or None."""
-        hit = self.client.rayTest(a.tolist(), b.tolist())[0]
+        hit = self._ray_test(a.tolist(), b.tolist())[0]
         if hit[0] < 0:
             return None
         return np.array(hit[3]), np.array(hit[4])
@@ -174,7 +184,7 @@ class Scene:
     def ray_cast_batch(self, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """First hits on segments a[i] -> b[i], in one call: points and normals (n, 3) in the
         world, nan rows where nothing is hit (each row as ray_cast would find it)."""
-        hits = self.client.rayTestBatch(a.tolist(), b.tolist())
+        hits = self._ray_test_batch(a.tolist(), b.tolist())
         out = np.array([h[3] + h[4] if h[0] >= 0 else (np.nan,) * 6 for h in hits]).reshape(len(hits), 6)
         return out[:, :3], out[:, 3:]
 

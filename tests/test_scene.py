@@ -1,0 +1,45 @@
+"""The PyBullet world's posing and reading (world/scene.py): joints set in one call pose the
+links as one reset per joint does and leave the joints at rest; rotations read back from
+quaternions are PyBullet's own, to the bit."""
+import numpy as np
+
+from surgisim import ROOT
+from surgisim.linalg import quaternion_matrices
+from surgisim.world.scene import Scene, pb
+
+URDF = ROOT / "robots" / "flexible_endoscope.urdf"
+
+
+def test_quaternion_matrices_are_pybullets_to_the_bit():
+    """Unit quaternions and others (PyBullet normalises by the squared norm, as the formula does)."""
+    rng = np.random.default_rng(7)
+    q = rng.normal(size=(5000, 4))
+    q[:4000] /= np.linalg.norm(q[:4000], axis=1, keepdims=True)
+    q[:100] = np.eye(4)[rng.integers(0, 4, 100)] * rng.choice([-1.0, 1.0], (100, 1))   # half-turns, identity
+    expected = np.array([pb.getMatrixFromQuaternion(row) for row in q.tolist()]).reshape(-1, 3, 3)
+    assert np.array_equal(quaternion_matrices(q), expected)
+
+
+def test_set_joints_poses_as_one_reset_per_joint_and_leaves_the_joints_at_rest():
+    """The 16-joint endoscope chain, its joints moving before each pose."""
+    one_call, per_joint = Scene(), Scene()
+    body, _ = one_call.load_robot(URDF, np.eye(4))
+    other, _ = per_joint.load_robot(URDF, np.eye(4))
+    n = one_call.client.getNumJoints(body)
+    movable = [j for j in range(n) if one_call.client.getJointInfo(body, j)[2] != pb.JOINT_FIXED]
+    rng = np.random.default_rng(2)
+    worst_rate, same = 0.0, True
+    for _ in range(20):
+        q = rng.uniform(-0.3, 0.3, len(movable))
+        for j in movable:
+            one_call.client.resetJointState(body, j, 0.1, targetVelocity=2.0)
+        one_call.set_joints(body, q)
+        for j, qj in enumerate(q):
+            per_joint.client.resetJointState(other, j, float(qj))
+        states = one_call.client.getLinkStates(body, list(range(n)), computeForwardKinematics=True)
+        expected = per_joint.client.getLinkStates(other, list(range(n)), computeForwardKinematics=True)
+        same &= states == expected
+        worst_rate = max(worst_rate, max(abs(s[1]) for s in one_call.client.getJointStates(body, movable)))
+    one_call.close()
+    per_joint.close()
+    assert same and worst_rate == 0.0, worst_rate
