@@ -84,8 +84,8 @@ class BlinkDetector:
             reach = int(np.ceil(np.sqrt(b.area / np.pi))) + p.max_motion_px
             u, v = int(round(b.u)), int(round(b.v))
             rows, columns = slice(max(v - reach, 0), v + reach + 1), slice(max(u - reach, 0), u + reach + 1)
-            window = g2[rows, columns].astype(np.int16) - g1[rows, columns]   # was it on two frames back
-            in_step = window.size > 0 and window.max() > p.diff_threshold
+            was = g2[rows, columns]                   # was it on two frames back (saturating, as on)
+            in_step = was.size > 0 and cv2.subtract(was, g1[rows, columns]).max() > p.diff_threshold
             (accepted if shaped and in_step else rejected).append(b)
         n = GROUP_SIZE[group]
         points = np.array([b.uv for b in accepted]).reshape(-1, 2)

@@ -68,7 +68,7 @@ def bright_blobs(grey: np.ndarray, threshold: int) -> list[Blob]:
     written with few calls, OpenCV's moments for the sums; the regions labelled in the box of
     the bright pixels, vision/components.py.)
     """
-    found = regions((grey > threshold).astype(np.uint8), margin=3)
+    found = regions(cv2.threshold(grey, threshold, 1, cv2.THRESH_BINARY)[1], margin=3)   # 1 where > threshold
     H, W = grey.shape
     blobs = []
     for k, (x, y, w, h, area) in enumerate(found.stats.tolist(), start=1):
