@@ -1,5 +1,8 @@
 """The spot detector: sub-pixel centroid, and rejection of bright things that are not the spot;
-its ring median is numpy's to the bit."""
+its ring median is numpy's to the bit; OpenCV runs in one thread wherever surgisim is imported."""
+import subprocess
+import sys
+
 import cv2
 import numpy as np
 
@@ -94,3 +97,13 @@ def test_regions_labelled_in_the_box_are_the_whole_images():
         assert found.centroids.tolist() == centroids[1:].tolist()
         for k, (x, y, w, h, _) in enumerate(stats[1:], start=1):
             assert np.array_equal(found.window(k, x, y, x + w, y + h), labels[y:y + h, x:x + w] == k)
+
+
+def test_opencv_runs_in_one_thread_in_any_process_that_imports_surgisim():
+    """surgisim/__init__.py says why (OpenCV's parallel labelling and memory); a process that
+    reaches OpenCV through features/ alone is one too. (On a one-core machine OpenCV starts at one
+    thread and this cannot tell.)"""
+    code = "import cv2; n = cv2.getNumThreads(); import surgisim.features.bounding_box; print(n, cv2.getNumThreads())"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300, check=True)
+    before, after = map(int, out.stdout.split())
+    assert after == 1, (before, after)
