@@ -1,11 +1,13 @@
 """The PyBullet world's posing and reading (world/scene.py): joints set in one call pose the
 links as one reset per joint does and leave the joints at rest; rotations read back from
-quaternions are PyBullet's own, to the bit."""
+quaternions are PyBullet's own, to the bit; a closed scene raises rather than reach the world
+that took its id."""
 import numpy as np
+import pytest
 
 from surgisim import ROOT
 from surgisim.linalg import quaternion_matrices
-from surgisim.world.scene import Scene, pb
+from surgisim.world.scene import Lighting, Scene, pb
 
 URDF = ROOT / "robots" / "flexible_endoscope.urdf"
 
@@ -43,3 +45,19 @@ def test_set_joints_poses_as_one_reset_per_joint_and_leaves_the_joints_at_rest()
     one_call.close()
     per_joint.close()
     assert same and worst_rate == 0.0, worst_rate
+
+
+def test_a_closed_scene_raises_and_leaves_the_next_scenes_world_alone():
+    closed = Scene()
+    closed.load_robot(URDF, np.eye(4))
+    closed.close()
+    other = Scene()                     # PyBullet gives it the closed scene's id
+    body, _ = other.load_robot(URDF, np.eye(4))
+    for call in (lambda: closed.set_joints(body, [0.3]), lambda: closed.link_frames(body, [0]),
+                 lambda: closed.ray_cast(np.zeros(3), np.ones(3)),
+                 lambda: closed.render([1.0] * 16, [1.0] * 16, 8, 8, np.ones(3), Lighting())):
+        with pytest.raises(pb.error):
+            call()
+    q0 = other.client.getJointState(body, 0)[0]
+    other.close()
+    assert q0 == 0.0

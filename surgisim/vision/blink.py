@@ -84,7 +84,7 @@ class BlinkDetector:
             reach = int(np.ceil(np.sqrt(b.area / np.pi))) + p.max_motion_px
             u, v = int(round(b.u)), int(round(b.v))
             rows, columns = slice(max(v - reach, 0), v + reach + 1), slice(max(u - reach, 0), u + reach + 1)
-            was = g2[rows, columns]                   # was it on two frames back (saturating, as on)
+            was = g2[rows, columns]          # was it on two frames back (saturating, as on: threshold >= 0)
             in_step = was.size > 0 and cv2.subtract(was, g1[rows, columns]).max() > p.diff_threshold
             (accepted if shaped and in_step else rejected).append(b)
         n = GROUP_SIZE[group]

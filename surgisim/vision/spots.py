@@ -59,7 +59,8 @@ class SpotDetection:
 
 
 def bright_blobs(grey: np.ndarray, threshold: int) -> list[Blob]:
-    """Every 8-connected region brighter than threshold, with a sub-pixel centroid.
+    """Every 8-connected region of a uint8 grey image brighter than threshold, with a sub-pixel
+    centroid.
 
     The centroid weighs the region grown by one pixel with its brightness above the local
     background (the median of a ring around it), so the partly lit edge pixels that the

@@ -53,14 +53,7 @@ class Scene:
             gl_renderer.egl_context()          # no context: GLUnavailable before anything is made
         with quiet_c_output():
             self.client = BulletClient(connection_mode=pb.DIRECT)
-        # The calls of every step bound to this client: BulletClient looks each call up anew
-        # (a few microseconds a call, several times the call itself).
-        cid = self.client._client
-        self._reset_base = functools.partial(pb.resetBasePositionAndOrientation, physicsClientId=cid)
-        self._reset_joints = functools.partial(pb.resetJointStatesMultiDof, physicsClientId=cid)
-        self._link_states = functools.partial(pb.getLinkStates, computeForwardKinematics=True, physicsClientId=cid)
-        self._ray_test = functools.partial(pb.rayTest, physicsClientId=cid)
-        self._ray_test_batch = functools.partial(pb.rayTestBatch, physicsClientId=cid)
+        self._bind(self.client._client)
         # What the GL renderer cannot read back from PyBullet: the textures' files and the meshes
         # made from vertices, by body.
         self.textures: dict[int, Path] = {}
@@ -69,10 +62,23 @@ class Scene:
         if self._gl is not None:   # moderngl frees nothing itself: a scene dropped unclosed frees its GL objects
             weakref.finalize(self, self._gl.release).atexit = False
 
+    def _bind(self, cid: int) -> None:
+        """The calls of every step bound to client cid: BulletClient looks each call up anew (a few
+        microseconds a call, several times the call itself). -1 once closed: PyBullet then
+        raises, as it does through the client, where the closed id would reach the next Scene's world."""
+        self._reset_base = functools.partial(pb.resetBasePositionAndOrientation, physicsClientId=cid)
+        self._reset_joints = functools.partial(pb.resetJointStatesMultiDof, physicsClientId=cid)
+        self._link_states = functools.partial(pb.getLinkStates, computeForwardKinematics=True, physicsClientId=cid)
+        self._ray_test = functools.partial(pb.rayTest, physicsClientId=cid)
+        self._ray_test_batch = functools.partial(pb.rayTestBatch, physicsClientId=cid)
+
     def close(self) -> None:
+        """Disconnect the world and free its GL objects; a closed scene raises pybullet.error."""
         if self._gl is not None:
             self._gl.release()
+            self._gl = None       # its calls are bound to the closed id too: renders go to the client
         self.client.disconnect()
+        self._bind(-1)
 
     # --- bodies -----------------------------------------------------------------------------
     def load_robot(self, urdf: Path, wMt: np.ndarray) -> tuple[int, dict]:
