@@ -53,21 +53,6 @@ def homogeneous(R: np.ndarray, t) -> np.ndarray:
     return M
 
 
-def quaternion_matrices(q) -> np.ndarray:
-    """Rotation matrices (n, 3, 3) of PyBullet's quaternions (n, 4), (x, y, z, w), not
-    necessarily unit: Bullet's btMatrix3x3::setRotation, its operations in its order, so the same
-    bits as pybullet.getMatrixFromQuaternion (one array pass for all, where that is a call each)."""
-    x, y, z, w = np.asarray(q, dtype=float).reshape(-1, 4).T
-    s = 2.0 / (x * x + y * y + z * z + w * w)
-    xs, ys, zs = x * s, y * s, z * s
-    wx, wy, wz = w * xs, w * ys, w * zs
-    xx, xy, xz = x * xs, x * ys, x * zs
-    yy, yz, zz = y * ys, y * zs, z * zs
-    return np.stack([1.0 - (yy + zz), xy - wz, xz + wy,
-                     xy + wz, 1.0 - (xx + zz), yz - wx,
-                     xz - wy, yz + wx, 1.0 - (xx + yy)], axis=-1).reshape(-1, 3, 3)
-
-
 def rpy_matrix(rpy) -> np.ndarray:
     """Rotation from roll-pitch-yaw, radians (URDF convention: R = Rz(yaw) Ry(pitch) Rx(roll))."""
     return pin.rpy.rpyToMatrix(*map(float, rpy))

@@ -1,25 +1,13 @@
 """The PyBullet world's posing and reading (world/scene.py): joints set in one call pose the
-links as one reset per joint does and leave the joints at rest; rotations read back from
-quaternions are PyBullet's own, to the bit; a closed scene raises rather than reach the world
-that took its id."""
+links as one reset per joint does and leave the joints at rest; a closed scene raises rather
+than reach the world that took its id."""
 import numpy as np
 import pytest
 
 from surgisim import ROOT
-from surgisim.linalg import quaternion_matrices
 from surgisim.world.scene import Lighting, Scene, pb
 
 URDF = ROOT / "robots" / "flexible_endoscope.urdf"
-
-
-def test_quaternion_matrices_are_pybullets_to_the_bit():
-    """Unit quaternions and others (PyBullet normalises by the squared norm, as the formula does)."""
-    rng = np.random.default_rng(7)
-    q = rng.normal(size=(5000, 4))
-    q[:4000] /= np.linalg.norm(q[:4000], axis=1, keepdims=True)
-    q[:100] = np.eye(4)[rng.integers(0, 4, 100)] * rng.choice([-1.0, 1.0], (100, 1))   # half-turns, identity
-    expected = np.array([pb.getMatrixFromQuaternion(row) for row in q.tolist()]).reshape(-1, 3, 3)
-    assert np.array_equal(quaternion_matrices(q), expected)
 
 
 def test_set_joints_poses_as_one_reset_per_joint_and_leaves_the_joints_at_rest():

@@ -47,7 +47,6 @@ import cv2
 import numpy as np
 
 from surgisim.errors import ScenarioError
-from surgisim.linalg import quaternion_matrices
 from surgisim.quiet import quiet_c_output
 
 with quiet_c_output():
@@ -314,7 +313,7 @@ def _unit(v: np.ndarray) -> np.ndarray:
 
 def _pose(position, quaternion) -> np.ndarray:
     M = np.eye(4)
-    M[:3, :3] = quaternion_matrices(quaternion)[0]
+    M[:3, :3] = np.array(pb.getMatrixFromQuaternion(quaternion)).reshape(3, 3)
     M[:3, 3] = position
     return M
 
@@ -504,18 +503,18 @@ class GLRenderer:
     def _read_poses(self) -> np.ndarray:
         """self.poses filled: the world pose (4x4) of every drawn link frame, bases included, read
         with one call per base and one per body's links."""
-        positions, quaternions = [], []
+        positions, rotations = [], []
         for entry in self.bodies:
             if entry.base:
                 position, quaternion = self._base_pose(entry.body)
                 positions.append(position)
-                quaternions.append(quaternion)
+                rotations.append(pb.getMatrixFromQuaternion(quaternion))
             if entry.links:
                 for state in self._link_states(entry.body, entry.links):
                     positions.append(state[4])
-                    quaternions.append(state[5])
+                    rotations.append(pb.getMatrixFromQuaternion(state[5]))
         poses = self.poses
-        poses[:, :3, :3] = quaternion_matrices(quaternions)
+        poses[:, :3, :3] = np.reshape(rotations, (-1, 3, 3))
         poses[:, :3, 3] = positions
         for entry in self.bodies:
             if entry.base and entry.base_from_inertial is not None:

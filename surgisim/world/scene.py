@@ -14,7 +14,6 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from surgisim.linalg import quaternion_matrices
 from surgisim.quiet import quiet_c_output
 from surgisim.world import gl_renderer
 
@@ -175,9 +174,8 @@ class Scene:
 
     def link_frames(self, body: int, links: list[int]) -> list[tuple[np.ndarray, np.ndarray]]:
         """link_frame of several links of a body, in one call."""
-        states = self._link_states(body, links)
-        rotations = quaternion_matrices([state[1] for state in states])
-        return [(np.array(state[0]), R) for state, R in zip(states, rotations)]
+        return [(np.array(state[0]), np.array(pb.getMatrixFromQuaternion(state[1])).reshape(3, 3))
+                for state in self._link_states(body, links)]
 
     # --- sensing ----------------------------------------------------------------------------
     def ray_cast(self, a: np.ndarray, b: np.ndarray):
