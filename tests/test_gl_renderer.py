@@ -10,6 +10,7 @@ import ctypes
 import gc
 import json
 import math
+import os
 import subprocess
 import sys
 
@@ -197,8 +198,8 @@ def test_gl_renders_and_runs_are_bit_identical(make_sim):
 def test_a_started_gl_frame_read_late_shows_the_world_when_started():
     """A frame started, then the organ and the camera moved and the next frame started, reads
     back as the frame rendered at once (its draws were taken when it started), and the next as
-    its own; a frame in flight when the scene closes keeps its image. The draws are flushed to
-    the rasterizer thread by a real glFlush, not the fallback."""
+    its own; a frame in flight when the scene closes keeps its image. The draws are flushed by
+    a real glFlush, not the fallback."""
     renderer_or_skip("gl")
     assert isinstance(gl_renderer._CONTEXT["flush"], ctypes._CFuncPtr)
     sim = make_simulation(load("laparoscope_centering", ('camera.renderer="gl"',)))
@@ -220,6 +221,20 @@ def test_a_started_gl_frame_read_late_shows_the_world_when_started():
     finally:
         sim.close()
     assert np.array_equal(last(), then)
+
+
+def test_llvmpipe_rasterizes_in_the_calling_thread():
+    """No rasterizer thread of llvmpipe's in a process that renders with gl (gl_renderer's
+    docstring: Mesa 22.3's freed a fence it still held, and the process died later)."""
+    renderer_or_skip("gl")
+    scene = Scene("gl")
+    scene.add_marker("ball", (0.01,), (1, 1, 1, 1))
+    scene.render([1.0, 0, 0, 0, 0, 1.0, 0, 0, 0, 0, 1.0, 0, 0, 0, -0.5, 1.0],
+                 column_major(gl_projection(Intrinsics(100.0, 100.0, 31.5, 23.5, 64, 48), 0.01, 2.0)),
+                 64, 48, np.array([0.0, 0.0, 1.0]), Lighting())
+    names = [open(f"/proc/self/task/{t}/comm").read().strip() for t in os.listdir("/proc/self/task")]
+    scene.close()
+    assert not [n for n in names if n.startswith("llvmpipe")], names
 
 
 def test_gl_runs_in_two_processes_give_the_same_metrics(tmp_path):

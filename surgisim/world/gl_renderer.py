@@ -24,15 +24,18 @@ Raster: TinyRenderer samples pixel (i, j) at integer raster coordinates, OpenGL 
 half in x and y (normalized device coordinates +1/W, +1/H): both renderers then put a point
 where K projects it (camera/model.py, tests/test_gl_renderer.py).
 
-One EGL context per process (egl_context), made with LP_NUM_THREADS=1: Mesa's llvmpipe
-rasterizes in one thread of its own, tile by tile in a fixed order, and a scene renders
-bit-identically run after run. Mesa's disk shader cache is off (MESA_SHADER_CACHE_DISABLE): its
-writer thread was found waiting with the main thread inside Mesa in a test process that hung (a
-second suite running beside the first, sharing the cache), and a shader compiled again costs
-milliseconds once per process. A frame is started (GLRenderer.start: its draws issued and flushed
-to that thread) and read back when it is needed (the function start returns), so the loop's own
-work runs while it is drawn: a camera frame is read when vision receives it, after its latency
-(camera/acquisition.py). A renderer reads its frame in flight back before it draws the next.
+One EGL context per process (egl_context), made with LP_NUM_THREADS=0: Mesa's llvmpipe
+rasterizes in the calling thread, tile by tile in a fixed order, and a scene renders
+bit-identically run after run. Not in a thread of its own (LP_NUM_THREADS=1, stop 28 to stop 32):
+Mesa 22.3's llvmpipe then freed a frame's fence now and then while its rasterizer thread still
+held the fence's mutex, and the process died later where memory was next allocated (a core
+dump's freed block held an lp_fence, its mutex unlocked after the free; docs/reference.md,
+"Renderers"). Mesa's disk shader cache is off (MESA_SHADER_CACHE_DISABLE): its writer thread was
+found waiting with the main thread inside Mesa in a test process that hung, and a shader compiled
+again costs milliseconds once per process. A frame is started (GLRenderer.start: its draws issued
+and flushed, which rasterizes them) and read back when it is needed (the function start returns):
+a camera frame is read when vision receives it, after its latency (camera/acquisition.py). A
+renderer reads its frame in flight back before it draws the next.
 """
 import ctypes
 import functools
@@ -115,10 +118,10 @@ _CONTEXT: dict = {}     # "context": the process's moderngl.Context, or "error":
 
 def egl_context():
     """The process's one standalone EGL context (moderngl), made at the first call with
-    LP_NUM_THREADS=1 (llvmpipe rasterizes in one thread beside the caller) and Mesa's disk shader
-    cache off (module docstring); raises GLUnavailable with the reason."""
+    LP_NUM_THREADS=0 (llvmpipe rasterizes in the calling thread) and Mesa's disk shader cache off
+    (module docstring); raises GLUnavailable with the reason."""
     if not _CONTEXT:
-        os.environ["LP_NUM_THREADS"] = "1"
+        os.environ["LP_NUM_THREADS"] = "0"
         os.environ["MESA_SHADER_CACHE_DISABLE"] = "true"   # module docstring
         try:
             import moderngl
@@ -142,7 +145,7 @@ def egl_context():
 
 
 def _gl_flush(context):
-    """glFlush of the context (hands the draws issued so far to the rasterizer without waiting),
+    """glFlush of the context (the draws issued so far rasterized, before the world moves on),
     loaded through glcontext's loader: moderngl has no flush of its own. A no-op where the loader
     is not there (moderngl other than 5.13's layout): the frame is then drawn when it is read."""
     loader = getattr(context.mglo, "_context", None)
@@ -547,8 +550,8 @@ class GLRenderer:
 
     def start(self, view: list, projection: list, width: int, height: int,
               light_direction: np.ndarray, lighting):
-        """Issue render's frame to the rasterizer thread; returns the function that gives its
-        image (waiting for it if it is still drawn), the same array at every call. The frame
+        """Issue and flush render's frame (llvmpipe rasterizes it then, module docstring);
+        returns the function that reads its image back, the same array at every call. The frame
         before, if not read yet, is read first."""
         if self._in_flight is not None:
             self._in_flight()
