@@ -254,7 +254,7 @@ class Loop:
         return self.start_render(wMc)()
 
     def start_render(self, wMc: np.ndarray):
-        """render's image as a function that returns it, drawn meanwhile (Scene.start_render)."""
+        """render's image as a function that returns it (Scene.start_render)."""
         c = self.intrinsics
         return self.scene.start_render(column_major(gl_view(wMc)), self.projection, c.width, c.height,
                                        -wMc[:3, 2], self.lighting)

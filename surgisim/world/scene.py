@@ -200,8 +200,8 @@ class Scene:
 
     def start_render(self, view: list, projection: list, width: int, height: int,
                      light_direction: np.ndarray, lighting: Lighting):
-        """render's image as a function that returns it: gl draws it meanwhile in llvmpipe's
-        thread (gl_renderer.GLRenderer.start); tiny has drawn it already."""
+        """render's image as a function that returns it: gl has drawn it (gl_renderer.GLRenderer.start)
+        and reads it back at the call; tiny has drawn and read it already."""
         if self._gl is not None:
             return self._gl.start(view, projection, width, height, light_direction, lighting)
         img = self.client.getCameraImage(
