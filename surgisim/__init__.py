@@ -7,9 +7,9 @@ from pathlib import Path
 
 import cv2
 
-# OpenCV in one thread in every surgisim process, set where any surgisim import passes first (a
-# sweep's processes are the parallelism): its parallel labelling corrupted memory now and then on
-# small images (cf. opencv/opencv#16410 and #27568; BENCHMARKS.md, stop 30). Same bits, as fast.
+# OpenCV in one thread in every surgisim process, set where any surgisim import passes first: a
+# sweep's processes are the parallelism, the bits are the same and it is as fast on these small
+# images, and its parallel labelling has had memory bugs on them (cf. opencv/opencv#16410, #27568).
 cv2.setNumThreads(1)
 
 __version__ = "0.1.0"

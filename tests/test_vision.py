@@ -100,7 +100,7 @@ def test_regions_labelled_in_the_box_are_the_whole_images():
 
 
 def test_opencv_runs_in_one_thread_in_any_process_that_imports_surgisim():
-    """surgisim/__init__.py says why (OpenCV's parallel labelling and memory); a process that
+    """surgisim/__init__.py says why; a process that
     reaches OpenCV through features/ alone is one too. (On a one-core machine OpenCV starts at one
     thread and this cannot tell.)"""
     code = "import cv2; n = cv2.getNumThreads(); import surgisim.features.bounding_box; print(n, cv2.getNumThreads())"

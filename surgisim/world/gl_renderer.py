@@ -26,13 +26,11 @@ where K projects it (camera/model.py, tests/test_gl_renderer.py).
 
 One EGL context per process (egl_context), made with LP_NUM_THREADS=0: Mesa's llvmpipe
 rasterizes in the calling thread, tile by tile in a fixed order, and a scene renders
-bit-identically run after run. Not in a thread of its own (LP_NUM_THREADS=1, stop 28 to stop 32):
-Mesa 22.3's llvmpipe then freed a frame's fence now and then while its rasterizer thread still
-held the fence's mutex, and the process died later where memory was next allocated (a core
-dump's freed block held an lp_fence, its mutex unlocked after the free; docs/reference.md,
-"Renderers"). Mesa's disk shader cache is off (MESA_SHADER_CACHE_DISABLE): its writer thread was
-found waiting with the main thread inside Mesa in a test process that hung, and a shader compiled
-again costs milliseconds once per process. A frame is started (GLRenderer.start: its draws issued
+bit-identically run after run. Not in a rasterizer thread of its own: llvmpipe can free a frame's
+fence while that thread still holds the fence's lock, which corrupts the heap (docs/reference.md,
+"Renderers"). Mesa's disk shader cache is off (MESA_SHADER_CACHE_DISABLE): no writer thread of its
+own, no state shared with other processes through ~/.cache; a shader compiled again costs
+milliseconds once per process. A frame is started (GLRenderer.start: its draws issued
 and flushed, which rasterizes them) and read back when it is needed (the function start returns):
 a camera frame is read when vision receives it, after its latency (camera/acquisition.py). A
 renderer reads its frame in flight back before it draws the next.
