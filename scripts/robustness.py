@@ -30,7 +30,7 @@ HEART_METRICS = ("residual_ratio", "residual_ratio_whole", "residual_offset_mm",
                  "time_unlocked_s", "recovery_beats", "step_residual_ratio")
 STUDIES = {
     # issue 12's acceptance: heart over rates x breathing x seeds, predictive and feedback alone
-    "heart": dict(scenario="heart_tracking", seeds=range(3), metrics=HEART_METRICS + ("rms_disturbance_mm",),
+    "heart": dict(scenario="heart_tracking", seeds=range(3), metrics=HEART_METRICS + ("rms_disturbance_mm", "target_error_mm"),
                   grid={"motion.heart_hz": [1.0, 1.3, 1.6, 1.9], "motion.breathing_hz": [0.2, 0.3]}),
     "heart_feedback": dict(scenario="heart_tracking", seeds=range(3), metrics=("residual_ratio", "residual_ratio_whole"),
                            grid={"motion.heart_hz": [1.0, 1.3, 1.6, 1.9], "motion.breathing_hz": [0.3]},

@@ -91,7 +91,7 @@ def check_heart(where: str, s) -> None:
 
 #: The metrics a run reports (the names [expect] may use), in print order.
 METRICS = ("mode", "predictor", "rms_disturbance_mm", "rms_residual_mm", "residual_ratio", "residual_ratio_whole",
-           "residual_offset_mm", "prediction_rms_mm", "freq_error_ratio", "time_unlocked_s", "step_residual_ratio",
+           "residual_offset_mm", "prediction_rms_mm", "target_error_mm", "freq_error_ratio", "time_unlocked_s", "step_residual_ratio",
            "recovery_time_s", "recovery_beats", "spot_to_target_rms_mm", "mark_lost_frames", "settle_s",
            "final_stage", "loop_delay_s", "loop_lag_s", "loop_order", "loop_fit_percent", "loop_validation_percent",
            *(k for k in krupa.METRICS if k != "final_stage"))  # then Krupa's, the common ones last
@@ -124,6 +124,7 @@ class HeartTracking(Krupa):
         self.surface: list = []                    # beam points swept over the still tissue before the take-over
         self.normal: np.ndarray | None = None      # the tissue's normal there, fitted at the take-over
         self.track: list[dict] = []                # per control step while tracking (truth, predictions)
+        self.targets: list[tuple] = []             # (exposure time, the target as measured) per sample while tracking
         self.mark_lost_frames = 0                  # laser frames with the spot centre but not the whole mark
         self.drive_record = DriveRecord(self.controller)   # the stages' commands and encoders
         self.controller = TakeOver(self.drive_record, self.ready, self._take_over)
@@ -162,6 +163,7 @@ class HeartTracking(Krupa):
         if self.compensator is not None:
             x, y = self.features(self.sample)
             self.measured = (t, x, y)
+            self.targets.append((frame.t, x + y))
             self.compensator.measure(t, x, y, (0, 1, 2))
         return det
 
@@ -280,6 +282,12 @@ class HeartTracking(Krupa):
                   for r in self.track if "target_hat" in r and settle <= r["predicted_for"] < min(step_t, self.t)]
         if errors:
             out["prediction_rms_mm"] = m.rms(1e3 * np.array(errors))
+        # the target as measured against the true one at each sample's exposure, both from the
+        # take-over: what perception and the calibration leave to any law
+        target_errors = [(T - self.T_ref) - (self.true_target(te) - self.true_target(self.t_ref))
+                         for te, T in self.targets if settle <= te < step_t]
+        if target_errors:
+            out["target_error_mm"] = m.rms(1e3 * np.array(target_errors))
         locked = np.array([r["locked"] for r in self.track])
         if motion.heart_hz > 0 and (locked & (t >= settle)).any():
             # the tracked rate against the rate the heart beat at over its last RATE_BEATS beats
