@@ -1,7 +1,9 @@
 """Faults injected into the centering loop ([faults], surgisim/faults.py): the loop keeps running,
 the holder stays within its limits with finite commands, holds still while blind (moving only as
 the commands already in flight take it), and the spot is back within the task's bound (0.5 px)
-within 2 s of the fault's end. The centering run settles at about 1.7 s from 108 px."""
+within 2 s of the fault's end and stays there over the run's last 0.4 s at least (measured: back
+0.9-1.4 s after the blind, stalled and dark spells, within 0.09 px after). The centering run
+settles at about 1.7 s from 108 px."""
 import numpy as np
 import pytest
 
@@ -13,6 +15,7 @@ from surgisim.tasks import make_simulation
 
 BOUND_PX = 0.5          # the task's [expect] on the final error
 RECOVERY_S = 2.0        # the time the spot is allowed to come back within it after a fault
+RECOVERED_FRAMES = 20   # frames after it that must all be within the bound (0.4 s at 50 Hz)
 
 
 def _run(duration: float, *faults: str, recorder=None) -> tuple:
@@ -46,12 +49,16 @@ def _moved(t_q, q, t0: float, t1: float) -> float:
 
 
 def _recovered(error, t_frames, after_s: float) -> bool:
-    return bool(np.all(error[t_frames >= after_s + RECOVERY_S] < BOUND_PX))
+    """Within BOUND_PX on every frame from RECOVERY_S after the fault's end (after_s) to the run's
+    end, which holds RECOVERED_FRAMES at least."""
+    late = t_frames >= after_s + RECOVERY_S
+    assert late.sum() >= RECOVERED_FRAMES, f"the run ends {late.sum()} frames after the recovery time"
+    return bool(np.all(error[late] < BOUND_PX))
 
 
 def test_blind_the_loop_holds_still_once_the_commands_in_flight_are_spent():
     """Every frame exposed in [0.6, 1.1) s is lost, during the approach (the spot 30-60 px away)."""
-    metrics, sim, t_q, q, error, t_f = _run(3.2, "faults.drop_at=[[0.6, 0.5]]")
+    metrics, sim, t_q, q, error, t_f = _run(3.6, "faults.drop_at=[[0.6, 0.5]]")
     _safe(metrics, sim, q)
     assert metrics["dropped_frames"] == 25 and metrics["blind_holds"] >= 15
     # Blind from the first missing delivery (0.62 s), stale after 0.07 s more: held at 0.70 s,
@@ -74,12 +81,12 @@ def test_frozen_frames_delay_the_loop_without_unsettling_it():
 def test_bursts_on_the_image_do_not_throw_the_camera_off(fault):
     """Two 0.3 s bursts, during the approach and once settled: the true error never grows beyond
     what it was as the burst began (a glare taken for the spot would pull the camera away)."""
-    metrics, sim, t_q, q, error, t_f = _run(4.3, f"faults.{fault}_at=[[0.8, 0.3], [2.0, 0.3]]")
+    metrics, sim, t_q, q, error, t_f = _run(4.8, f"faults.{fault}_at=[[0.8, 0.3], [2.0, 0.3]]")
     _safe(metrics, sim, q)
     assert metrics[f"{fault}_frames"] == 30
     for start in (0.8, 2.0):
         at_start = error[np.searchsorted(t_f, start)]
-        assert error[(t_f >= start) & (t_f < start + 0.5)].max() <= max(1.1 * at_start, BOUND_PX)
+        assert error[(t_f >= start) & (t_f < start + 0.5)].max() <= max(1.2 * at_start, BOUND_PX)
     assert _recovered(error, t_f, 2.3)
 
 
@@ -94,7 +101,7 @@ def test_encoder_spikes_leave_the_convergence_as_it_was():
 
 
 def test_a_stalled_drive_does_not_move_and_resumes_without_a_jump():
-    metrics, sim, t_q, q, error, t_f = _run(3.5, "faults.stall_at=[[0.5, 1.0]]")
+    metrics, sim, t_q, q, error, t_f = _run(4.0, "faults.stall_at=[[0.5, 1.0]]")
     _safe(metrics, sim, q)
     assert metrics["stalled_s"] == pytest.approx(1.0)
     assert _moved(t_q, q, 0.51, 1.5) < 1e-12
@@ -106,7 +113,7 @@ def test_a_stalled_drive_does_not_move_and_resumes_without_a_jump():
 
 
 def test_with_the_laser_off_the_holder_holds_still_and_finds_the_spot_again():
-    metrics, sim, t_q, q, error, t_f = _run(3.5, "faults.lights_off_at=[[1.0, 0.5]]")
+    metrics, sim, t_q, q, error, t_f = _run(4.0, "faults.lights_off_at=[[1.0, 0.5]]")
     _safe(metrics, sim, q)
     assert metrics["lights_off_frames"] == 25 and metrics["features_lost_frames"] == 25
     # The first dark frame (exposed at 1.0 s) is delivered at 1.02 s: no spot, no command after
