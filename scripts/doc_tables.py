@@ -272,6 +272,7 @@ MEANINGS = {
         "start_s": ("s", "the compensator takes over (once Krupa's stages have positioned the tip)"),
         "harmonics": ("", "the bank's breathing and heart harmonics"),
         "process_std": ("m/√s", "random-walk densities of the breathing and heart components"),
+        "bias_std": ("m/√s", "random-walk density of the bank's bias: the slow misfit it takes, which it predicts without a rate"),
         "loop_model": ("", "the lead's compute delay and drives' lag: identified from Krupa's stages, or the calibration's beliefs"),
     },
     "PointTarget": {"points_m": ("m", "the points, object frame")},

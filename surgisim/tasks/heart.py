@@ -76,6 +76,11 @@ class Tracking:
     start_s: float = num(1.5, lo=0.0)
     harmonics: tuple = vector([3, 6], n=2, lo=1)              # the bank's breathing and heart harmonics
     process_std: tuple = vector([5e-5, 4.5e-4], n=2, lo=0.0)  # their random walks, m/sqrt(s)
+    # The bias's random walk, m/sqrt(s): the slow misfit of the bands (a breath the breathing
+    # band's rate or harmonics do not follow yet) goes to the bias, which predicts it without a
+    # rate, rather than to the heart's harmonics, whose rotation turns it into a rate
+    # (docs/tasks/heart.md, "Design notes").
+    bias_std: float = num(3e-3, lo=0.0)
     loop_model: str = choice("identified", "identified", "calibrated")   # the lead's delay and lag: see above
 
 
@@ -137,7 +142,7 @@ class HeartTracking(Krupa):
         sc, tr = self.scenario, self.scenario.tracking
         sample_s = 2.0 / sc.camera.rate_hz
         bank = replace(OscillatorBank(), harmonics=tuple(int(n) for n in tr.harmonics),
-                       process_std=tuple(tr.process_std))
+                       process_std=tuple(tr.process_std), bias_std=tr.bias_std)
         vertical = make_predictor(tr.predictor, sample_s, tr.breathing_hz, tr.heart_hz, 1.0, defaults=bank)
         rhythm = vertical if isinstance(vertical, HarmonicPredictor) else None
         return [make_predictor(tr.predictor, sample_s, tr.breathing_hz, tr.heart_hz, 1.0, rhythm=rhythm,
