@@ -76,11 +76,12 @@ class Tracking:
     start_s: float = num(1.5, lo=0.0)
     harmonics: tuple = vector([3, 6], n=2, lo=1)              # the bank's breathing and heart harmonics
     process_std: tuple = vector([5e-5, 4.5e-4], n=2, lo=0.0)  # their random walks, m/sqrt(s)
-    # The bias's random walk, m/sqrt(s): the slow misfit of the bands (a breath the breathing
-    # band's rate or harmonics do not follow yet) goes to the bias, which predicts it without a
-    # rate, rather than to the heart's harmonics, whose rotation turns it into a rate
-    # (docs/tasks/heart.md, "Design notes").
-    bias_std: float = num(3e-3, lo=0.0)
+    # The bias's random walk, m/sqrt(s): larger, the slow misfit of the bands (a breath the
+    # breathing band's rate or harmonics do not follow yet) goes to the bias, which predicts it
+    # without a rate, rather than to the heart's harmonics, whose rotation turns it into a rate;
+    # but the bias then also takes the misfit of a change of heart rate (docs/tasks/heart.md,
+    # "Design notes").
+    bias_std: float = num(1e-4, lo=0.0)
     loop_model: str = choice("identified", "identified", "calibrated")   # the lead's delay and lag: see above
 
 
