@@ -283,17 +283,16 @@ class HeartTracking(Krupa):
         if offsets:
             offsets = 1e3 * np.array(offsets)
             out["spot_to_target_rms_mm"] = m.rms(offsets - offsets.mean(axis=0))
-        # the predicted target motion at its horizon against the true one, both from the take-over
-        errors = [(r["target_hat"] - self.T_ref) - (self.true_target(r["predicted_for"]) - self.true_target(self.t_ref))
-                  for r in self.track if "target_hat" in r and settle <= r["predicted_for"] < min(step_t, self.t)]
-        if errors:
-            out["prediction_rms_mm"] = m.rms(1e3 * np.array(errors))
-        # the target as measured against the true one at each sample's exposure, both from the
-        # take-over: what perception and the calibration leave to any law
-        target_errors = [(T - self.T_ref) - (self.true_target(te) - self.true_target(self.t_ref))
-                         for te, T in self.targets if settle <= te < step_t]
-        if target_errors:
-            out["target_error_mm"] = m.rms(1e3 * np.array(target_errors))
+        # the target's motion from the take-over, as predicted at its horizon and as measured at
+        # each sample's exposure (what perception and the calibration leave to any law), against
+        # the true motion at those times
+        true_ref = self.true_target(self.t_ref)
+        estimates = {"prediction_rms_mm": [(r["predicted_for"], r["target_hat"]) for r in self.track
+                                           if "target_hat" in r and settle <= r["predicted_for"] < min(step_t, self.t)],
+                     "target_error_mm": [(te, T) for te, T in self.targets if settle <= te < step_t]}
+        for name, pairs in estimates.items():
+            if pairs:
+                out[name] = m.rms(1e3 * np.array([(T - self.T_ref) - (self.true_target(te) - true_ref) for te, T in pairs]))
         locked = np.array([r["locked"] for r in self.track])
         if motion.heart_hz > 0 and (locked & (t >= settle)).any():
             # the tracked rate against the rate the heart beat at over its last RATE_BEATS beats
