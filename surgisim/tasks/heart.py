@@ -81,7 +81,7 @@ class Tracking:
     # without a rate, rather than to the heart's harmonics, whose rotation turns it into a rate;
     # but the bias then also takes the misfit of a change of heart rate (docs/tasks/heart.md,
     # "Design notes").
-    bias_std: float = num(1e-4, lo=0.0)
+    bias_std: float = num(5e-4, lo=0.0)
     loop_model: str = choice("identified", "identified", "calibrated")   # the lead's delay and lag: see above
 
 
