@@ -28,13 +28,13 @@ def feedback():
 
 
 def test_the_heart_rate_is_locked_and_the_tip_follows_the_heart(predictive):
-    """Seed 0, 12 s (3 s to 12 s scored), the default calibration errors: residual 0.112 of the
+    """Seed 0, 12 s (3 s to 12 s scored), the default calibration errors: residual 0.096 of the
     motion over the whole compensated run (feedback's law until the prediction has earned trust,
     0.9 s from the take-over at 1.5 s, 0.4 s into the motion), rate within 1.0% of the last two
     beats'; the target measured to 0.27 mm RMS (0.23 with the calibration exact)."""
     assert predictive["mode"] == "predictive" and predictive["final_stage"] == "track"
     assert predictive["rms_disturbance_mm"] > 2.0            # the target really moves (2.87 mm RMS over 11-12 s)
-    assert predictive["residual_ratio_whole"] <= 0.14
+    assert predictive["residual_ratio_whole"] <= 0.12
     assert predictive["target_error_mm"] <= 0.35
     assert predictive["freq_error_ratio"] < 0.02
     assert predictive["time_unlocked_s"] < 1.5
@@ -50,10 +50,10 @@ def test_the_heart_rate_is_locked_and_the_tip_follows_the_heart(predictive):
 
 def test_prediction_beats_feedback_alone(predictive, feedback):
     """The same 12 s, the same gain, after the settling time (11-12 s): feedback 0.404, predictive
-    0.136 (2.97x); over the whole compensated run 0.231 against 0.112 (2.07x)."""
+    0.130 (3.12x); over the whole compensated run 0.231 against 0.096 (2.41x)."""
     assert feedback["mode"] == "feedback" and feedback["settle_s"] == predictive["settle_s"]
-    assert feedback["residual_ratio"] >= 2.3 * predictive["residual_ratio"]
-    assert feedback["residual_ratio_whole"] >= 1.6 * predictive["residual_ratio_whole"]
+    assert feedback["residual_ratio"] >= 2.4 * predictive["residual_ratio"]
+    assert feedback["residual_ratio_whole"] >= 1.9 * predictive["residual_ratio_whole"]
 
 
 def test_an_unseen_mark_leaves_the_instrument_in_krupas_last_stage(make_sim):

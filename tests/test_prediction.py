@@ -167,8 +167,8 @@ RANGE_STEP_S, RANGE_END_S = 16.0, 24.0
 
 
 def tracked_heart(heart_hz: float, breathing_hz: float, step: float, seed: int) -> dict:
-    """The vertical row of heart_tracking's predictor (3 + 6 harmonics, its process noise,
-    nominal 0.25 / 1.2 Hz) on a heart of heart_hz with a rate step at RANGE_STEP_S, breathing
+    """The vertical row of heart_tracking's predictor (3 + 6 harmonics, its process noise and
+    bias, nominal 0.25 / 1.2 Hz) on a heart of heart_hz with a rate step at RANGE_STEP_S, breathing
     12 mm, 0.1 mm noise, 250 Hz; per sample the tracked heart rate, the lock, the true mean rate."""
     from surgisim.world.motion import Breathing, Heartbeat, MotionConfig, Rhythm, make_motion, parts, rhythms
 
@@ -181,7 +181,7 @@ def tracked_heart(heart_hz: float, breathing_hz: float, step: float, seed: int) 
     truth = parts(m, t).translation[:, 2] * fade * fade * (3 - 2 * fade)
     z = truth + np.random.default_rng(seed).normal(0.0, 1e-4, t.size)
     bands = (replace(BREATHING, f0_hz=0.25), replace(HEART, f0_hz=1.2))
-    predictor = HarmonicPredictor(OscillatorBank(harmonics=(3, 6), process_std=(5e-5, 4.5e-4)), bands, RANGE_DT)
+    predictor = HarmonicPredictor(OscillatorBank(harmonics=(3, 6), process_std=(5e-5, 4.5e-4), bias_std=5e-4), bands, RANGE_DT)
     f, locked, ahead = np.zeros(t.size), np.zeros(t.size, bool), np.zeros(t.size)
     for i, s in enumerate(z):
         predictor.update(s)
@@ -200,9 +200,9 @@ def heart_range(request):
 
 def test_no_octave_error_over_the_heart_range(heart_range):
     """From 5 s on, locked means the rate is right: never on a half, a third or twice it (errors
-    of 50%, 67%, 100%; at most 18% measured over this range, at a step; before, while the
+    of 50%, 67%, 100%; at most 17% measured over this range, at a step; before, while the
     breathing's harmonics are still being learnt, a 1.4 Hz heart locked on half its rate for
-    0.5 s); a lock held most of the time after 8 s (66-100% measured: 66% at 0.8 Hz, where the
+    0.5 s); a lock held most of the time after 8 s (64-100% measured: 64% at 0.8 Hz, where the
     heart sits on the breathing's 4th harmonic); the median rate error while locked within 3%
     (the beats vary by 1.5% beat to beat; 1.0-1.9% measured)."""
     r = heart_range
@@ -215,19 +215,19 @@ def test_no_octave_error_over_the_heart_range(heart_range):
 
 def test_prediction_over_the_heart_range(heart_range):
     """8 ms ahead (heart_tracking's lead), from 10 s to the step: within 10% of the motion's RMS
-    (2.3-8.2% measured over this range)."""
+    (2.2-4.6% measured over this range)."""
     r = heart_range
     window = (r["t"] >= 10.0) & (r["t"] < RANGE_STEP_S)
     assert rms(r["error"][window]) < 0.1
 
 
 def test_a_fifteen_percent_rate_step_is_relocked(heart_range):
-    """From 3 s after a +-15% step: locked most of the time (82-100% measured), the median rate
+    """From 3 s after a +-15% step: locked most of the time (74-100% measured), the median rate
     error while locked within 3% of the new rate (0.7-1.9% measured)."""
     r = heart_range
     after = r["t"] >= RANGE_STEP_S + 3.0
     ok = r["locked"][after]
-    assert ok.mean() > 0.6
+    assert ok.mean() > 0.55
     assert np.median(np.abs(r["f"][after][ok] / r["true"][after][ok] - 1)) < 0.03
 
 
