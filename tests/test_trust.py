@@ -44,3 +44,42 @@ def test_trust_is_withdrawn_when_the_prediction_degrades():
     trusted = verdicts(lambda t, h: motion(t + h) if t < 3.0 else motion(t + h - 0.06))
     assert trusted[int(2.9 / DT)]
     assert not trusted[int((3.0 + LEAD + MEMORY) / DT):].any()
+
+
+def test_a_restart_withdraws_the_trust_until_a_new_memory_of_comparisons():
+    """An exact prediction, its record restarted at 3 s over a longer memory (a bank reopened at
+    its first agreed rate, trusted anew over a period of that rate): untrusted from the restart,
+    trusted again a new memory later, and the Compensator restarts it when its predictor's
+    `reopened` count moves."""
+    from surgisim.control.compensation import CompensationParams, Compensator
+
+    trust, longer = PredictionTrust(1, LEAD, FEEDBACK, DT, MEMORY), 2 * MEMORY
+    out = []
+    for k in range(int(6.0 / DT)):
+        t = k * DT
+        if k == int(3.0 / DT):
+            trust.restart(longer)
+        trust.sample(0, t, motion(t), motion(t + trust.lead_s))
+        out.append(trust.trusted)
+    trusted = np.array(out)
+    assert trusted[int(2.99 / DT)] and not trusted[int(3.0 / DT)]
+    again = np.argmax(trusted[int(3.0 / DT):]) * DT
+    assert longer - DT <= again <= longer + 2 * DT
+
+    class Exact:      # exact at the horizon, reopened at its 500th sample, its rate then half the motion's
+        omegas, reopened, n = np.array([W / 2]), 0, 0
+
+        def update(self, sample):
+            self.n += 1
+            self.reopened = int(self.n >= 500)
+
+        def predict(self, h):
+            return motion(self.n * DT + h) - motion(DT)
+
+    params = CompensationParams("predictive", 1 / (FEEDBACK - LEAD), LEAD, np.zeros(1), DT, 0, DT)
+    compensator = Compensator(params, np.eye(1), np.zeros(1), [Exact()])
+    seen = []
+    for k in range(1, int(4.0 / DT)):
+        compensator.measure(k * DT, np.zeros(1), np.array([motion(k * DT)]), [0])
+        seen.append(compensator.trust.trusted)
+    assert seen[498] and not any(seen[499:499 + int(0.95 * 2 * MEMORY / DT)]) and seen[-1]

@@ -37,7 +37,8 @@ change over lead_s + 1 / gain, what feedback's residual is made of: at the start
 of rate, on a rhythm the predictor does not model); unlocked_s counts that time (the name from
 when a tracker's lock decided it; the metric time_unlocked_s keeps it). The predictors' trackers
 do not decide it: a tracker still searching keeps its bank on its last agreed rate
-(prediction/period.py).
+(prediction/period.py). A predictor reopened at its first agreed rate restarts the trust's record,
+over a period of that rate (prediction/trust.py).
 A measurement lost for a few samples leaves its row's last one in place and its predictor coasts
 over the gap on its model (one step per missed sample); a row unmeasured for longer than stale_s, or not measured yet, holds the robot
 still until it is measured again.
@@ -95,6 +96,7 @@ class Compensator:
             raise ValueError("mode gpc: expected its GpcParams, their delay the commands pending, and harmonic "
                              "predictors (predict_series)")
         self.gpc = Gpc(params.gpc, m) if params.mode == "gpc" else None
+        self._reopened = [0] * m                     # each row's predictor's reopenings, as last seen
         self.trust = PredictionTrust(m, params.lead_s, params.lead_s + 1.0 / params.gain, params.sample_s,
                                      params.trust_memory_s)
 
@@ -111,6 +113,10 @@ class Compensator:
                     self.predictors[i].coast()
             sample = float(di - self.d0[i])
             self.predictors[i].update(sample)
+            reopened = getattr(self.predictors[i], "reopened", 0)   # harmonic.py's count (0 or 1)
+            if reopened != self._reopened[i]:
+                self._reopened[i] = reopened
+                self.trust.restart(2 * np.pi / float(np.max(self.predictors[i].omegas)))
             self.trust.sample(i, t, sample, self.predictors[i].predict(self.trust.lead_s))
         self.y_last[rows], self.t_last[rows], self.d_last[rows] = np.asarray(y, dtype=float)[rows], t, d
 

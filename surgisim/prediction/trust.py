@@ -10,6 +10,10 @@ summed over the rows:
   E_pred = sum_i <(d_i(t) - d_hat_i(t | t - lead))^2>,   E_hold = sum_i <(d_i(t) - d_i(t - lead - 1/gain))^2>.
 The prediction is trusted from when sqrt(E_pred / E_hold) < TRUST_BELOW, after memory_s of
 comparisons, until it rises above DISTRUST_ABOVE (the gap keeps the law from chattering).
+restart(memory_s): a predictor that replaced its fit (a bank reopened at its first agreed rate,
+harmonic.py) starts its record anew, untrusted: the old fit's errors are not the new one's, and
+the new one, fitted from its prior, earns trust over a whole period of the rate it now runs on
+(the nominal rate's period, memory_s at first, can be half of it: 3.7 s for a 6.7 s breath).
 Horizons are whole numbers of samples (at least one). Units: the disturbance's own; seconds.
 """
 from collections import deque
@@ -32,13 +36,19 @@ class PredictionTrust:
             return max(1, round(h / sample_s))
         self._lead, self._hold = samples(lead_s), samples(feedback_s)
         self.lead_s = self._lead * sample_s
-        self._weight = min(1.0, sample_s / memory_s)
-        self._needed = int(np.ceil(memory_s / sample_s))                 # comparisons before a verdict
         self._said = [deque() for _ in range(rows)]                      # (due sample, predicted)
         self._held = [deque(maxlen=self._hold) for _ in range(rows)]     # the last samples (sample, d)
         self._mean_square = np.zeros((2, rows))                          # prediction, hold
         self._compared = np.zeros(rows, dtype=int)
         self.sample_s = sample_s
+        self.restart(memory_s)
+
+    def restart(self, memory_s: float) -> None:
+        """A record anew over memory_s (s), untrusted (module docstring); the samples due or held stay."""
+        self._weight = min(1.0, self.sample_s / memory_s)
+        self._needed = int(np.ceil(memory_s / self.sample_s))           # comparisons before a verdict
+        self._mean_square[:] = 0.0
+        self._compared[:] = 0
         self.trusted = False
 
     def sample(self, row: int, t: float, d: float, predicted: float) -> None:
