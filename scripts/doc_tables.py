@@ -408,14 +408,16 @@ def toml(value) -> str:
     return number(value)
 
 
-def allowed(meta: dict) -> str:
+def allowed(meta: dict, default_value) -> str:
     kind = meta["kind"]
     if kind in ("float", "int"):
         if meta.get("options"):
             return " or ".join(map(number, meta["options"]))
         return " ".join(filter(None, ("integer" if kind == "int" else "number", bounds(meta, ", "))))
     if kind == "choice":
-        return ", ".join(f"`{o}`" for o in meta["options"]) if meta["options"] else "a link name"
+        if meta["options"]:
+            return ", ".join(f"`{o}`" for o in meta["options"])
+        return '`"package.module:Class"`' if ":" in str(default_value) else "a link name"
     if kind == "vector":
         what = f"{meta['n']} numbers" if meta["n"] else "numbers"
         each = bounds(meta, ", ")
@@ -435,7 +437,7 @@ def key_table(cls) -> list[str]:
     lines = ["| key | default | unit | allowed | meaning |", "|---|---|---|---|---|"]
     for f in dataclasses.fields(cls):
         unit, text = meaning(cls, f.name)
-        lines.append(f"| `{f.name}` | `{toml(default(f))}` | {unit} | {allowed(f.metadata)} | {text} |")
+        lines.append(f"| `{f.name}` | `{toml(default(f))}` | {unit} | {allowed(f.metadata, default(f))} | {text} |")
     return lines
 
 
