@@ -171,6 +171,7 @@ def tracked_heart(heart_hz: float, breathing_hz: float, step: float, seed: int) 
     bias, nominal 0.25 / 1.2 Hz) on a heart of heart_hz with a rate step at RANGE_STEP_S, breathing
     12 mm, 0.1 mm noise, 250 Hz; per sample the tracked heart rate, the lock, the true mean rate."""
     from surgisim.world.motion import Breathing, Heartbeat, MotionConfig, Rhythm, make_motion, parts, rhythms
+    from surgisim.tasks.heart import Tracking
 
     heart = Heartbeat(Rhythm(heart_hz, step=step, step_time_s=RANGE_STEP_S, cycle_variability=0.015),
                       peak_to_peak=(0.004, 0.004, 0.010))
@@ -181,7 +182,7 @@ def tracked_heart(heart_hz: float, breathing_hz: float, step: float, seed: int) 
     truth = parts(m, t).translation[:, 2] * fade * fade * (3 - 2 * fade)
     z = truth + np.random.default_rng(seed).normal(0.0, 1e-4, t.size)
     bands = (replace(BREATHING, f0_hz=0.25), replace(HEART, f0_hz=1.2))
-    predictor = HarmonicPredictor(OscillatorBank(harmonics=(3, 6), process_std=(5e-5, 4.5e-4), bias_std=5e-4), bands, RANGE_DT)
+    predictor = HarmonicPredictor(OscillatorBank(harmonics=(3, 6), process_std=(5e-5, 4.5e-4), bias_std=Tracking().bias_std), bands, RANGE_DT)
     f, locked, ahead = np.zeros(t.size), np.zeros(t.size, bool), np.zeros(t.size)
     for i, s in enumerate(z):
         predictor.update(s)

@@ -2,7 +2,8 @@
 heart task's horizons (lead 6 ms, rounded to 2 samples: 8 ms; feedback's 6 ms + 1/30 s, 10
 samples: 40 ms): a prediction is trusted once its
 error is well below feedback's change over its horizon, only after a memory's worth of
-comparisons, never when it is worse than holding, and the trust is withdrawn when it degrades."""
+comparisons, never when it is worse than holding, and the trust is withdrawn when it degrades;
+a restart (a predictor's fit replaced) withdraws it until a new memory of comparisons."""
 import numpy as np
 
 from surgisim.prediction.trust import PredictionTrust
@@ -66,7 +67,7 @@ def test_a_restart_withdraws_the_trust_until_a_new_memory_of_comparisons():
     again = np.argmax(trusted[int(3.0 / DT):]) * DT
     assert longer - DT <= again <= longer + 2 * DT
 
-    class Exact:      # exact at the horizon, reopened at its 500th sample, its rate then half the motion's
+    class Exact:      # exact at the horizon, reopened at its 500th sample; its omegas (W / 2) set the new memory, 2 MEMORY
         omegas, reopened, n = np.array([W / 2]), 0, 0
 
         def update(self, sample):

@@ -96,7 +96,7 @@ class Compensator:
             raise ValueError("mode gpc: expected its GpcParams, their delay the commands pending, and harmonic "
                              "predictors (predict_series)")
         self.gpc = Gpc(params.gpc, m) if params.mode == "gpc" else None
-        self._reopened = [0] * m                     # each row's predictor's reopenings, as last seen
+        self._reopened = [getattr(q, "reopened", 0) for q in predictors]   # each row's reopenings, as last seen
         self.trust = PredictionTrust(m, params.lead_s, params.lead_s + 1.0 / params.gain, params.sample_s,
                                      params.trust_memory_s)
 

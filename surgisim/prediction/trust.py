@@ -11,9 +11,12 @@ summed over the rows:
 The prediction is trusted from when sqrt(E_pred / E_hold) < TRUST_BELOW, after memory_s of
 comparisons, until it rises above DISTRUST_ABOVE (the gap keeps the law from chattering).
 restart(memory_s): a predictor that replaced its fit (a bank reopened at its first agreed rate,
-harmonic.py) starts its record anew, untrusted: the old fit's errors are not the new one's, and
+harmonic.py) starts the record anew, untrusted: the old fit's errors are not the new one's, and
 the new one, fitted from its prior, earns trust over a whole period of the rate it now runs on
-(the nominal rate's period, memory_s at first, can be half of it: 3.7 s for a 6.7 s breath).
+(the nominal rate's period, memory_s at first, can be half of it: 3.7 s for a 6.7 s breath). The
+record is one for all rows, so it restarts whole, and the new memory stays for the rest of the
+run (withdrawing trust over it too); the old fit's predictions still due within lead_s are
+scored on it.
 Horizons are whole numbers of samples (at least one). Units: the disturbance's own; seconds.
 """
 from collections import deque
