@@ -16,12 +16,15 @@ def motion(t: float) -> float:
     return 0.005 * np.sin(W * t)
 
 
-def verdicts(predict, seconds: float = 6.0) -> np.ndarray:
-    """trusted after each sample, for predict(t, h) the prediction said at t for t + h."""
+def verdicts(predict, seconds: float = 6.0, restart: tuple | None = None) -> np.ndarray:
+    """trusted after each sample, for predict(t, h) the prediction said at t for t + h; restart
+    (time s, memory s): the record restarted before that time's sample."""
     trust = PredictionTrust(1, LEAD, FEEDBACK, DT, MEMORY)
     out = []
     for k in range(int(seconds / DT)):
         t = k * DT
+        if restart is not None and k == int(restart[0] / DT):
+            trust.restart(restart[1])
         trust.sample(0, t, motion(t), predict(t, trust.lead_s))
         out.append(trust.trusted)
     return np.array(out)
@@ -54,15 +57,8 @@ def test_a_restart_withdraws_the_trust_until_a_new_memory_of_comparisons():
     `reopened` count moves."""
     from surgisim.control.compensation import CompensationParams, Compensator
 
-    trust, longer = PredictionTrust(1, LEAD, FEEDBACK, DT, MEMORY), 2 * MEMORY
-    out = []
-    for k in range(int(6.0 / DT)):
-        t = k * DT
-        if k == int(3.0 / DT):
-            trust.restart(longer)
-        trust.sample(0, t, motion(t), motion(t + trust.lead_s))
-        out.append(trust.trusted)
-    trusted = np.array(out)
+    longer = 2 * MEMORY
+    trusted = verdicts(lambda t, h: motion(t + h), restart=(3.0, longer))
     assert trusted[int(2.99 / DT)] and not trusted[int(3.0 / DT)]
     again = np.argmax(trusted[int(3.0 / DT):]) * DT
     assert longer - DT <= again <= longer + 2 * DT

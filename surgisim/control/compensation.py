@@ -50,7 +50,7 @@ import numpy as np
 
 from surgisim.control.gpc import Gpc, GpcParams
 from surgisim.linalg import damped_pinv
-from surgisim.prediction.trust import PredictionTrust
+from surgisim.prediction.trust import PredictionTrust, memory_s
 
 MODES = ("feedback", "predictive", "gpc")
 
@@ -116,7 +116,7 @@ class Compensator:
             reopened = getattr(self.predictors[i], "reopened", 0)   # harmonic.py's count (0 or 1)
             if reopened != self._reopened[i]:
                 self._reopened[i] = reopened
-                self.trust.restart(2 * np.pi / float(np.max(self.predictors[i].omegas)))
+                self.trust.restart(memory_s(*self.predictors[i].omegas / (2 * np.pi)))
             self.trust.sample(i, t, sample, self.predictors[i].predict(self.trust.lead_s))
         self.y_last[rows], self.t_last[rows], self.d_last[rows] = np.asarray(y, dtype=float)[rows], t, d
 

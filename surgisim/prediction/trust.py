@@ -27,9 +27,10 @@ TRUST_BELOW = 0.5      # RMS prediction error over feedback's RMS change, to sta
 DISTRUST_ABOVE = 0.8   # ... and to stop
 
 
-def memory_s(*nominal_hz: float) -> float:
-    """One period (s) of the fastest of the nominal rates (Hz; 0: absent), the trust's memory."""
-    return 1.0 / max(*nominal_hz, 1e-3)
+def memory_s(*rates_hz: float) -> float:
+    """One period (s) of the fastest of the rates (Hz; 0: absent), the trust's memory: the nominal
+    rates at first, the agreed one at a restart."""
+    return 1.0 / max(*rates_hz, 1e-3)
 
 
 class PredictionTrust:

@@ -43,6 +43,7 @@ from surgisim.identification.loop import loop_model, metrics as loop_metrics
 from surgisim.prediction import trust
 from surgisim.prediction.harmonic import HarmonicPredictor, OscillatorBank
 from surgisim.prediction.make import make_predictor
+from surgisim.runner import Rows
 from surgisim.sections import (Calibration, Faults, FixedCamera, Gpc, Instrument, OrganMotion, Phantom, Run, TargetMark,
                                TargetVision, Task)
 from surgisim.tasks import krupa
@@ -130,7 +131,7 @@ class HeartTracking(Krupa):
         self.surface: list = []                    # beam points swept over the still tissue before the take-over
         self.normal: np.ndarray | None = None      # the tissue's normal there, fitted at the take-over
         self.track: list[dict] = []                # per control step while tracking (truth, predictions)
-        self.targets: list[tuple] = []             # (exposure time, the target as measured) per sample while tracking
+        self.targets = Rows()                      # (exposure time, the target as measured: 3) per sample while tracking
         self.mark_lost_frames = 0                  # laser frames with the spot centre but not the whole mark
         self.drive_record = DriveRecord(self.controller)   # the stages' commands and encoders
         self.controller = TakeOver(self.drive_record, self.ready, self._take_over)
@@ -169,7 +170,7 @@ class HeartTracking(Krupa):
         if self.compensator is not None:
             x, y = self.features(self.sample)
             self.measured = (t, x, y)
-            self.targets.append((frame.t, x + y))
+            self.targets.append((frame.t, *(x + y)))
             self.compensator.measure(t, x, y, (0, 1, 2))
         return det
 
@@ -289,7 +290,7 @@ class HeartTracking(Krupa):
         true_ref = self.true_target(self.t_ref)
         estimates = {"prediction_rms_mm": [(r["predicted_for"], r["target_hat"]) for r in self.track
                                            if "target_hat" in r and settle <= r["predicted_for"] < min(step_t, self.t)],
-                     "target_error_mm": [(te, T) for te, T in self.targets if settle <= te < step_t]}
+                     "target_error_mm": [(row[0], row[1:]) for row in self.targets if settle <= row[0] < step_t]}
         for name, pairs in estimates.items():
             if pairs:
                 out[name] = m.rms(1e3 * np.array([(T - self.T_ref) - (self.true_target(te) - true_ref) for te, T in pairs]))
