@@ -60,6 +60,8 @@ MEANINGS = {
         "renderer": ("", "tiny: PyBullet's TinyRenderer; gl: OpenGL over EGL, the same image (docs/reference.md); "
                          "auto: gl where an EGL context can be made, else tiny (said on stderr; "
                          "$SURGISIM_RENDERER=tiny or gl forces it)"),
+        "render_process": ("", "where gl draws: loop, the loop's process; own, a render process of its own beside "
+                               "the loop, on another core (the same images; docs/reference.md); tiny draws in the loop's"),
     },
     "FixedCamera": {
         "eye_m": ("m", "the held laparoscope's centre, world"),

@@ -6,6 +6,8 @@ poses, replayed from the run's history) and nothing else; loop_ms_per_frame is t
 loop (physics, rendering, noise, vision, control) without recording. overhead_ratio = loop /
 render-only: rendering is the floor, the goal is <= 1.25. gl_speedup = tiny's render-only
 time / gl's. gl is left out, with the reason, where this process cannot make an EGL context.
+gl_own_process: the gl loop again with its frames drawn in a render process of their own
+([camera] render_process = "own"), its overhead against gl's render alone (in this process).
 """
 import json
 import os
@@ -33,28 +35,31 @@ def benchmark(name: str, duration: float | None = None, renderers: tuple = ("tin
                 row["gl"] = {"skipped": f"no EGL context: {exc}"}
                 continue
         row[renderer] = _measure(scenario_mod.load(name, (f'camera.renderer="{renderer}"',)), duration)
+    if "render_only_ms_per_frame" in row.get("gl", {}):
+        own = _measure(scenario_mod.load(name, ('camera.renderer="gl"', 'camera.render_process="own"')),
+                       duration, render_alone=False)
+        row["gl_own_process"] = {**own, "overhead_ratio": round(own["loop_ms_per_frame"]
+                                                                / row["gl"]["render_only_ms_per_frame"], 3)}
     if "render_only_ms_per_frame" in row.get("gl", {}) and "tiny" in row:
         row["gl_speedup"] = round(row["tiny"]["render_only_ms_per_frame"] / row["gl"]["render_only_ms_per_frame"], 2)
     return row
 
 
-def _measure(sc, duration: float | None) -> dict:
+def _measure(sc, duration: float | None, render_alone: bool = True) -> dict:
     sim = make_simulation(sc)
     metrics = sim.run(duration)
     frames = metrics["frames"]
-    loop_ms = 1e3 * metrics["wall_time_s"] / frames
-    start = time.perf_counter()
-    for wMc in sim.history.wMc:
-        sim.render(wMc)
-    render_ms = 1e3 * (time.perf_counter() - start) / len(sim.history.wMc)
+    out = {"frames": frames, "loop_ms_per_frame": round(1e3 * metrics["wall_time_s"] / frames, 3),
+           "realtime_factor": round(metrics["realtime_factor"], 3)}
+    if render_alone:
+        start = time.perf_counter()
+        for wMc in sim.history.wMc:
+            sim.render(wMc)
+        render_ms = 1e3 * (time.perf_counter() - start) / len(sim.history.wMc)
+        out.update(render_only_ms_per_frame=round(render_ms, 3),
+                   overhead_ratio=round(out["loop_ms_per_frame"] / render_ms, 3))
     sim.close()
-    return {
-        "frames": frames,
-        "render_only_ms_per_frame": round(render_ms, 3),
-        "loop_ms_per_frame": round(loop_ms, 3),
-        "overhead_ratio": round(loop_ms / render_ms, 3),
-        "realtime_factor": round(metrics["realtime_factor"], 3),
-    }
+    return out
 
 
 def write_results(results: list, path: Path) -> None:

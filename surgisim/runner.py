@@ -161,7 +161,7 @@ class Loop:
         self.dt = dt
         self.n = 0
         try:
-            self.scene = Scene(c.renderer)
+            self.scene = Scene(c.renderer, c.render_process)
         except GLUnavailable as exc:
             asked = (f"\"auto\" with {RENDERER_VARIABLE}=gl" if c.renderer == "auto" else "\"gl\"")
             raise ScenarioError(f"{sc.source}: camera.renderer: expected a renderer this process can use, got "

@@ -76,6 +76,9 @@ class Camera:
     readout_s: float = num(0.0, lo=0.0)
     readout_bands: int = integer(16, lo=1, hi=4096)
     renderer: str = choice("auto", "auto", "gl", "tiny")  # world/scene.py; auto: gl where EGL works
+    # where gl draws: in the loop's process, or in a process of its own beside the loop (another
+    # core; the same images: world/render_process.py); tiny draws in the loop's process
+    render_process: str = choice("loop", "loop", "own")
 
 
 @dataclass(frozen=True)

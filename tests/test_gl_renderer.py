@@ -11,6 +11,7 @@ import gc
 import json
 import math
 import os
+import signal
 import subprocess
 import sys
 
@@ -26,7 +27,7 @@ from surgisim.scenario import load
 from surgisim.runner import Loop
 from surgisim.tasks import TASKS, make_simulation
 from surgisim.vision.spots import bright_blobs
-from surgisim.world import gl_renderer
+from surgisim.world import gl_renderer, rasterizer
 from surgisim.world.scene import Lighting, Scene, pb
 
 
@@ -139,7 +140,7 @@ def test_a_gl_scene_dropped_unclosed_frees_its_gl_objects():
     wMc = homogeneous(rpy_matrix([math.pi, 0.0, 0.0]), [0.0, 0.0, 0.2])
     scene.render(column_major(gl_view(wMc)), column_major(gl_projection(intr, 0.005, 1.0)), 320, 240,
                  -wMc[:3, 2], Lighting())
-    buffers = [buffer for draw in scene._gl.draws for buffer in draw.buffers]
+    buffers = [buffer for _, shape_buffers, _ in scene._gl.rasterizer.shapes for buffer in shape_buffers]
     assert buffers and not any(isinstance(b.mglo, moderngl.InvalidObject) for b in buffers)
     del scene
     gc.collect()
@@ -195,14 +196,15 @@ def test_gl_renders_and_runs_are_bit_identical(make_sim):
     assert runs[0]["frames"] > 20 and runs[0]["initial_error_px"] > 80 and runs[0]["renderer"] == "gl"
 
 
-def test_a_started_gl_frame_read_late_shows_the_world_when_started():
+@pytest.mark.parametrize("process", ["loop", "own"])
+def test_a_started_gl_frame_read_late_shows_the_world_when_started(process):
     """A frame started, then the organ and the camera moved and the next frame started, reads
     back as the frame rendered at once (its draws were taken when it started), and the next as
-    its own; a frame in flight when the scene closes keeps its image. The draws are flushed by
-    a real glFlush, not the fallback."""
+    its own; a frame in flight when the scene closes keeps its image; drawn in the loop's process
+    and in a render process of its own. The draws are flushed by a real glFlush, not the fallback."""
     renderer_or_skip("gl")
-    assert isinstance(gl_renderer._CONTEXT["flush"], ctypes._CFuncPtr)
-    sim = make_simulation(load("laparoscope_centering", ('camera.renderer="gl"',)))
+    assert isinstance(rasterizer._CONTEXT["flush"], ctypes._CFuncPtr)
+    sim = make_simulation(load("laparoscope_centering", ('camera.renderer="gl"', f'camera.render_process="{process}"')))
     try:
         wMc = sim.camera_pose()
         moved = wMc @ homogeneous(rpy_matrix([0.1, 0.0, 0.0]), [0.0, 0.0, 0.01])
@@ -256,6 +258,38 @@ def test_gl_runs_in_two_processes_give_the_same_metrics(tmp_path):
     assert metrics[0]["detection_recall"] > 0.5 and metrics[0]["final_error_px"] is not None
 
 
+def _heart_run(process: str, kill_at_s: float | None = None):
+    """1 s of heart_tracking with gl drawn in process ("loop" or "own"), the render process killed
+    at kill_at_s if given: the metrics (wall time aside) and the last frame's image."""
+    sim = make_simulation(load("heart_tracking", ('camera.renderer="gl"', f'camera.render_process="{process}"')))
+    try:
+        if kill_at_s is not None:
+            sim.run(kill_at_s)
+            os.kill(sim.scene._gl.rasterizer.process.pid, signal.SIGKILL)
+        metrics = sim.run(1.0 - (kill_at_s or 0.0))
+        image = sim.render(sim.history.wMc[-1])
+    finally:
+        sim.close()
+    return {k: v for k, v in metrics.items() if k not in ("wall_time_s", "realtime_factor")}, image
+
+
+def test_a_render_process_of_its_own_draws_the_same_frames_and_its_death_loses_none(capfd):
+    """heart_tracking (500 frames: the organ beating, spots and LEDs blinking, the instrument
+    moving) drawn in the loop's process, in a render process of its own, and in one killed half
+    way (SIGKILL, a frame in flight): the same metrics to the bit and the same last image; the
+    death said in one line, the frames drawn in the loop's process after it."""
+    renderer_or_skip("gl")
+    here, image = _heart_run("loop")
+    assert here["frames"] > 400 and here["detection_recall"] > 0.5
+    capfd.readouterr()
+    own, own_image = _heart_run("own")
+    assert own == here and np.array_equal(own_image, image) and "render process" not in capfd.readouterr().err
+    killed, killed_image = _heart_run("own", kill_at_s=0.5)
+    assert killed == here and np.array_equal(killed_image, image)
+    said = [line for line in capfd.readouterr().err.splitlines() if "render process" in line]
+    assert len(said) == 1 and "exit status -9" in said[0] and "drawn in this process" in said[0], said
+
+
 def test_every_rendered_task_reports_the_renderer_it_used(make_sim):
     """The metric renderer: declared by the eight tasks that render (Loop's) and by no other; a run
     with the default reports auto's choice (gl where EGL works, tiny otherwise: the tests below)."""
@@ -290,7 +324,7 @@ def test_auto_falls_back_to_tiny_without_egl_and_gl_is_a_one_line_error(monkeypa
     """As on a machine without libEGL: the process's context attempt recorded as failed (and no
     SURGISIM_RENDERER to decide for auto)."""
     monkeypatch.delenv("SURGISIM_RENDERER", raising=False)
-    monkeypatch.setattr(gl_renderer, "_CONTEXT", {"error": "OSError: libEGL.so.1: cannot open shared object file"})
+    monkeypatch.setattr(rasterizer, "_CONTEXT", {"error": "OSError: libEGL.so.1: cannot open shared object file"})
     monkeypatch.setattr(gl_renderer, "_RESOLVED", {})
     scene = Scene("auto")
     assert scene.renderer == "tiny"

@@ -24,18 +24,11 @@ Raster: TinyRenderer samples pixel (i, j) at integer raster coordinates, OpenGL 
 half in x and y (normalized device coordinates +1/W, +1/H): both renderers then put a point
 where K projects it (camera/model.py, tests/test_gl_renderer.py).
 
-One EGL context per process (egl_context), made with LP_NUM_THREADS=0: Mesa's llvmpipe
-rasterizes in the calling thread, tile by tile in a fixed order, and a scene renders
-bit-identically run after run. Not in a rasterizer thread of its own: llvmpipe can free a frame's
-fence while that thread still holds the fence's lock, which corrupts the heap (docs/reference.md,
-"Renderers"). Mesa's disk shader cache is off (MESA_SHADER_CACHE_DISABLE): no writer thread of its
-own, no state shared with other processes through ~/.cache; a shader compiled again costs
-milliseconds once per process. A frame is started (GLRenderer.start: its draws issued
-and flushed, which rasterizes them) and read back when it is needed (the function start returns):
-a camera frame is read when vision receives it, after its latency (camera/acquisition.py). A
-renderer reads its frame in flight back before it draws the next.
+This module reads the world and plans each frame (world/rasterizer.py's FramePlan: which shapes,
+their matrices and colours); a Rasterizer draws it, in the loop's process, or a render process
+of its own does ([camera] render_process = "own", world/render_process.py): the same GL commands
+in the same order, the same images.
 """
-import ctypes
 import functools
 import itertools
 import math
@@ -44,11 +37,11 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
-import cv2
 import numpy as np
 
 from surgisim.errors import ScenarioError
 from surgisim.quiet import quiet_c_output
+from surgisim.world.rasterizer import FramePlan, Geometry, GLUnavailable, Rasterizer, egl_context
 
 with quiet_c_output():
     import pybullet as pb
@@ -56,100 +49,6 @@ with quiet_c_output():
 # Bullet's margin around a convex hull shape (TinyRendererVisualShapeConverter: setMargin(0.001)), m.
 HULL_MARGIN = 0.001
 CYLINDER_STEPS = 32
-
-_VERTEX_SHADER = """
-#version 400
-uniform mat4 mvp;          // shifted projection * view * model
-uniform mat3 rotation;     // model -> world, for normals
-in vec3 in_position;
-in vec3 in_normal;
-in vec2 in_uv;
-out vec3 normal;
-out vec2 uv;
-void main() {
-    gl_Position = mvp * vec4(in_position, 1.0);
-    normal = rotation * in_normal;
-    uv = in_uv;
-}
-"""
-
-# Compiled twice (SPECULAR 0 and 1): without a specular term (every scenario's Lighting) the shader
-# skips computing it, and f is the same to the bit (ambient c + (diffuse + 0) c), about 7% less
-# time per frame on llvmpipe.
-_FRAGMENT_SHADER = """
-uniform sampler2D tex;
-uniform bool textured;
-uniform ivec2 tex_size;
-uniform vec4 rgba;
-uniform vec3 light;        // unit, world
-uniform vec3 coefficients; // ambient, diffuse, specular
-in vec3 normal;
-in vec2 uv;
-out vec4 colour;
-void main() {
-    vec3 texel = vec3(255.0);
-    if (textured) {
-        ivec2 t = ivec2(fract(uv) * vec2(tex_size));
-        texel = round(texelFetch(tex, ivec2(t.x, tex_size.y - 1 - t.y), 0).rgb * 255.0);
-    }
-    precise vec3 c = floor(texel * rgba.rgb);
-    vec3 n = normalize(normal);
-    precise float diffuse = max(0.0, dot(n, light));
-#if SPECULAR
-    vec3 r = normalize(n * (dot(n, light) * 2.0) - light);
-    precise float specular = pow(max(r.z, 0.0), 2.0);
-    precise vec3 f = coefficients.x * c + (coefficients.y * diffuse + coefficients.z * specular) * c;
-#else
-    precise vec3 f = coefficients.x * c + (coefficients.y * diffuse) * c;
-#endif
-    colour = vec4(min(floor(f), vec3(255.0)) / 255.0, 1.0);
-}
-"""
-
-
-class GLUnavailable(RuntimeError):
-    """No OpenGL context could be made in this process (moderngl missing, no EGL, no driver)."""
-
-
-_CONTEXT: dict = {}     # "context": the process's moderngl.Context, or "error": why there is none
-
-
-def egl_context():
-    """The process's one standalone EGL context (moderngl), made at the first call with
-    LP_NUM_THREADS=0 (llvmpipe rasterizes in the calling thread) and Mesa's disk shader cache off
-    (module docstring); raises GLUnavailable with the reason."""
-    if not _CONTEXT:
-        os.environ["LP_NUM_THREADS"] = "0"
-        os.environ["MESA_SHADER_CACHE_DISABLE"] = "true"   # module docstring
-        try:
-            import moderngl
-
-            context = moderngl.create_standalone_context(backend="egl")
-            programs = {specular: context.program(vertex_shader=_VERTEX_SHADER,
-                                                  fragment_shader=f"#version 400\n#define SPECULAR {int(specular)}\n"
-                                                                  + _FRAGMENT_SHADER)
-                        for specular in (False, True)}
-            for program in programs.values():
-                program["tex"].value = 0                  # the texture unit every textured draw uses
-            _CONTEXT.update(context=context, programs=programs, flush=_gl_flush(context))
-        # moderngl and glcontext raise plain Exceptions (a missing libEGL, no display, no config):
-        # any of them means no GL here, and its text says which.
-        except Exception as exc:
-            text = str(exc).strip()
-            _CONTEXT["error"] = f"{type(exc).__name__}: {text.splitlines()[0]}" if text else type(exc).__name__
-    if "error" in _CONTEXT:
-        raise GLUnavailable(_CONTEXT["error"])
-    return _CONTEXT["context"]
-
-
-def _gl_flush(context):
-    """glFlush of the context (the draws issued so far rasterized, before the world moves on),
-    loaded through glcontext's loader: moderngl has no flush of its own. A no-op where the loader
-    is not there (moderngl other than 5.13's layout): the frame is then drawn when it is read."""
-    loader = getattr(context.mglo, "_context", None)
-    address = loader.load_opengl_function("glFlush") if hasattr(loader, "load_opengl_function") else 0
-    return ctypes.CFUNCTYPE(None)(address) if address else (lambda: None)
-
 
 _RESOLVED: dict = {}
 
@@ -186,17 +85,6 @@ def resolve(renderer: str) -> str:
 
 
 # --- geometry (vertices in the shape's own frame, metres) -------------------------------------------
-@dataclass(frozen=True)
-class Geometry:
-    """An indexed triangle mesh: positions (n, 3) m, unit normals (n, 3), uv (n, 2), triangles (m, 3)
-    counter-clockwise seen from outside."""
-
-    positions: np.ndarray
-    normals: np.ndarray
-    uv: np.ndarray
-    triangles: np.ndarray
-
-
 def read_obj(path: Path, scale) -> Geometry:
     """A Wavefront OBJ's faces (v, v/vt, v//vn or v/vt/vn corners; polygons as fans), scaled per
     axis. With vn, one vertex per distinct corner; without, each triangle's corners get its face
@@ -345,9 +233,9 @@ CULL_MARGIN = 1e-6
 
 @dataclass
 class _Draw:
-    """One visual shape on the GPU: its body and index among the body's visual shapes, the row of
-    its link's pose in the frame's pose array, its local frame (link -> shape), its bounding
-    sphere (centre homogeneous, shape frame; radius m), buffers and texture."""
+    """One visual shape: its body and index among the body's visual shapes, the row of its link's
+    pose in the frame's pose array, its local frame (link -> shape) and its bounding sphere (centre
+    homogeneous, shape frame; radius m). The k-th draw is the rasterizer's k-th shape."""
 
     body: int
     shape_index: int
@@ -355,9 +243,6 @@ class _Draw:
     local: np.ndarray
     centre: np.ndarray
     radius: float
-    vaos: dict           # {the lighting has a specular term: moderngl.VertexArray of that program}
-    buffers: tuple
-    texture: object       # moderngl.Texture or None
 
 
 @dataclass
@@ -374,7 +259,8 @@ class _Body:
 
 
 class GLRenderer:
-    """Draws one PyBullet client's bodies into an offscreen framebuffer of the process's context.
+    """Draws one PyBullet client's bodies: each frame planned here, drawn by a rasterizer
+    (rasterizer.Rasterizer in this process, or render_process.RenderProcess).
 
     textures: {body: texture file} of the textured meshes (PyBullet does not return texture file
     names); meshes: {body: Geometry} of the meshes made from vertices (no file either).
@@ -385,13 +271,9 @@ class GLRenderer:
     behind its camera) is left out, which leaves the image as it is (GL clips it whole).
     """
 
-    def __init__(self, client, textures: dict, meshes: dict):
+    def __init__(self, client, textures: dict, meshes: dict, rasterizer=None):
         self.client, self.textures, self.meshes = client, textures, meshes
-        self.context = egl_context()
-        # {the lighting has a specular term: (program, {name: its uniform})}
-        self.programs = {specular: (program, {name: program[name] for name in (
-            "mvp", "rotation", "rgba", "textured", "tex_size", "light", "coefficients")})
-            for specular, program in _CONTEXT["programs"].items()}
+        self.rasterizer = Rasterizer() if rasterizer is None else rasterizer
         # PyBullet's functions bound to this client (BulletClient looks each call up anew).
         cid = client._client
         self._num_bodies = functools.partial(pb.getNumBodies, physicsClientId=cid)
@@ -404,29 +286,11 @@ class GLRenderer:
         self.poses = np.zeros((0, 4, 4))  # a frame's world pose of each drawn link frame (rows: slots)
         self.locals = self.centres = self.reach = self.slots = None   # the draws', stacked
         self.shifted_projections: dict = {}   # (width, height, projection): shift @ projection
-        self.framebuffers: dict = {}       # (width, height): (framebuffer, its RGBA read-back buffer)
-        self.gpu_textures: dict = {}
-        self._in_flight = None             # the started frame's read, until it is read
 
     def release(self) -> None:
-        """Free the GPU objects of this scene (the context stays for the process), the frame in
-        flight read first (a frame queued for delivery keeps its image)."""
-        if self._in_flight is not None:
-            self._in_flight()
-        for draw in self.draws:
-            for vao in draw.vaos.values():
-                vao.release()
-            for buffer in draw.buffers:
-                buffer.release()
-        for texture in self.gpu_textures.values():
-            texture.release()
-        for fbo, _ in self.framebuffers.values():
-            for attachment in (*fbo.color_attachments, fbo.depth_attachment):
-                attachment.release()
-            fbo.release()
-        self.draws, self.bodies, self.framebuffers, self.gpu_textures = [], [], {}, {}
-        self._in_flight = None
-        self.seen_bodies, self.poses = 0, np.zeros((0, 4, 4))
+        """Free the GPU objects of this scene (the frame in flight read first: a frame queued for
+        delivery keeps its image); a renderer released draws nothing more."""
+        self.rasterizer.release()
 
     # --- what the client holds --------------------------------------------------------------------
     def _sync_bodies(self) -> None:
@@ -435,7 +299,7 @@ class GLRenderer:
         count = self._num_bodies()
         if count == self.seen_bodies:
             return
-        slots = len(self.poses)
+        slots, uploads = len(self.poses), []
         for i in range(self.seen_bodies, count):
             body = c.getBodyUniqueId(i)
             shapes = c.getVisualShapeData(body)
@@ -452,10 +316,12 @@ class GLRenderer:
             slots += len(links)
             for index, shape in enumerate(shapes):
                 geometry = self._geometry(body, shape)
-                vaos, buffers = self._upload(geometry)
+                texture = self.textures.get(body)
+                uploads.append((geometry, None if texture is None else str(texture)))
                 self.draws.append(_Draw(body, index, slot[shape[1]], _pose(shape[5], shape[6]),
-                                        *bounding_sphere(geometry.positions), vaos, buffers, self._texture(body)))
+                                        *bounding_sphere(geometry.positions)))
             self.bodies.append(entry)
+        self.rasterizer.add_shapes(uploads)
         self.seen_bodies = count
         self.poses = np.zeros((slots, 4, 4))
         self.poses[:, 3, 3] = 1.0
@@ -480,27 +346,6 @@ class GLRenderer:
             return sphere(dims[0])
         raise ValueError(f"body {body}: visual geometry type {kind} is not drawn by the GL renderer")
 
-    def _upload(self, g: Geometry):
-        ctx = self.context
-        data = np.hstack([g.positions, g.normals, g.uv]).astype("f4")
-        vbo = ctx.buffer(data.tobytes())
-        ibo = ctx.buffer(g.triangles.astype("i4").tobytes())
-        vaos = {specular: ctx.vertex_array(program, [(vbo, "3f 3f 2f", "in_position", "in_normal", "in_uv")], ibo)
-                for specular, (program, _) in self.programs.items()}
-        return vaos, (vbo, ibo)
-
-    def _texture(self, body: int):
-        path = self.textures.get(body)
-        if path is None:
-            return None
-        if path not in self.gpu_textures:
-            rgb = cv2.cvtColor(cv2.imread(str(path)), cv2.COLOR_BGR2RGB)
-            texture = self.context.texture((rgb.shape[1], rgb.shape[0]), 3, np.ascontiguousarray(rgb).tobytes(),
-                                           alignment=1)
-            texture.filter = (self.context.NEAREST, self.context.NEAREST)
-            self.gpu_textures[path] = texture
-        return self.gpu_textures[path]
-
     def _read_poses(self) -> np.ndarray:
         """self.poses filled: the world pose (4x4) of every drawn link frame, bases included, read
         with one call per base and one per body's links."""
@@ -523,13 +368,6 @@ class GLRenderer:
         return poses
 
     # --- a frame ----------------------------------------------------------------------------------
-    def _framebuffer(self, width: int, height: int):
-        if (width, height) not in self.framebuffers:
-            ctx = self.context
-            fbo = ctx.framebuffer(ctx.renderbuffer((width, height), 4), ctx.depth_renderbuffer((width, height)))
-            self.framebuffers[width, height] = fbo, np.empty((height, width, 4), dtype=np.uint8)
-        return self.framebuffers[width, height]
-
     def _shifted_projection(self, projection: list, width: int, height: int) -> np.ndarray:
         """The projection (column-major, as getCameraImage takes it) followed by the shift of half
         a pixel to pixel centres (module docstring), made once per projection and frame size."""
@@ -548,72 +386,28 @@ class GLRenderer:
 
     def start(self, view: list, projection: list, width: int, height: int,
               light_direction: np.ndarray, lighting):
-        """Issue and flush render's frame (llvmpipe rasterizes it then, module docstring);
-        returns the function that reads its image back, the same array at every call. The frame
-        before, if not read yet, is read first."""
-        if self._in_flight is not None:
-            self._in_flight()
+        """render's frame planned and handed to the rasterizer (drawn and flushed there); returns
+        the function that reads its image back (rasterizer.Rasterizer.start)."""
         self._sync_bodies()
-        ctx = self.context
-        fbo, readback = self._framebuffer(width, height)
-        fbo.use()
-        ctx.viewport = (0, 0, width, height)
-        ctx.enable(ctx.DEPTH_TEST | ctx.CULL_FACE)
-        ctx.depth_func = "<="
-        ctx.front_face = "ccw"
-        fbo.clear(1.0, 1.0, 1.0, 1.0, depth=1.0)
         PV = self._shifted_projection(projection, width, height) @ np.reshape(view, (4, 4)).T
-        specular = lighting.specular != 0
-        u = self.programs[specular][1]
         light = np.asarray(light_direction, dtype=float)
-        u["light"].value = tuple(light / np.linalg.norm(light))
-        u["coefficients"].value = (lighting.ambient, lighting.diffuse, lighting.specular)
+        shapes, mvp, rotation, rgba = [], np.zeros((0, 4, 4), "f4"), np.zeros((0, 3, 3), "f4"), []
         if self.draws:
             models = self._read_poses()[self.slots] @ self.locals               # world <- shape, per draw
             distances = (models @ self.centres)[:, :, 0] @ frustum_planes(PV).T
             in_view = np.flatnonzero((distances > self.reach).all(axis=1))
-            self._draw(in_view, models[in_view], PV, specular)
-        _CONTEXT["flush"]()
-        image = []
-
-        def read() -> np.ndarray:
-            # RGBA as the framebuffer holds it, a copy (RGB makes Mesa convert: 106 us against 12
-            # at 160x120), then rows top first and RGB by OpenCV, into a new array (a numpy copy of
-            # the RGB channels: 8x slower).
-            if not image:
-                fbo.read_into(readback, (0, 0, width, height), components=4, alignment=1)
-                image.append(cv2.cvtColor(readback[::-1], cv2.COLOR_RGBA2RGB))
-                self._in_flight = None
-            return image[0]
-
-        self._in_flight = read
-        return read
-
-    def _draw(self, in_view: np.ndarray, models: np.ndarray, PV: np.ndarray, specular: bool) -> None:
-        """Draw the shapes in view (indices into self.draws, in order), their models world <- shape,
-        with the program with or without the specular term; uniforms are set where they change
-        from the draw before (all of them at a frame's first)."""
-        u = self.programs[specular][1]
-        mvp = np.ascontiguousarray((PV @ models).transpose(0, 2, 1), dtype="f4")
-        rotation = np.ascontiguousarray(models[:, :3, :3].transpose(0, 2, 1), dtype="f4")
-        colours = {}
-        rgba = texture = textured = None
-        for k, i in enumerate(in_view):
-            draw = self.draws[i]
-            if draw.body not in colours:
-                colours[draw.body] = self._shape_data(draw.body)
-            draw_rgba = colours[draw.body][draw.shape_index][7]
-            if draw_rgba[3] == 0:                                # TinyRenderer skips invisible shapes
-                continue
-            u["mvp"].write(mvp[k])
-            u["rotation"].write(rotation[k])
-            if draw_rgba != rgba:
-                u["rgba"].value = rgba = draw_rgba
-            if (draw.texture is not None) is not textured:
-                textured = draw.texture is not None
-                u["textured"].value = textured
-            if draw.texture is not None and draw.texture is not texture:
-                texture = draw.texture
-                texture.use(0)
-                u["tex_size"].value = texture.size
-            draw.vaos[specular].render()                         # triangles
+            colours = {}
+            for i in in_view:
+                draw = self.draws[i]
+                if draw.body not in colours:
+                    colours[draw.body] = self._shape_data(draw.body)
+                draw_rgba = colours[draw.body][draw.shape_index][7]
+                if draw_rgba[3] != 0:                            # TinyRenderer skips invisible shapes
+                    shapes.append(int(i))
+                    rgba.append(draw_rgba)
+            models = models[shapes]
+            mvp = np.ascontiguousarray((PV @ models).transpose(0, 2, 1), dtype="f4")
+            rotation = np.ascontiguousarray(models[:, :3, :3].transpose(0, 2, 1), dtype="f4")
+        return self.rasterizer.start(FramePlan(width, height, tuple(light / np.linalg.norm(light)),
+                                               (lighting.ambient, lighting.diffuse, lighting.specular),
+                                               tuple(shapes), mvp, rotation, tuple(rgba)))

@@ -16,6 +16,7 @@ import pinocchio as pin
 
 from surgisim.quiet import quiet_c_output
 from surgisim.world import gl_renderer
+from surgisim.world.render_process import RenderProcess
 
 with quiet_c_output():
     import pybullet as pb
@@ -42,9 +43,11 @@ class Scene:
 
     RENDERERS = ("auto", "gl", "tiny")
 
-    def __init__(self, renderer: str = "tiny"):
+    def __init__(self, renderer: str = "tiny", render_process: str = "loop"):
         """renderer: "tiny", "gl" or "auto" (resolved once per process, gl_renderer.resolve);
-        "gl" where no EGL context can be made raises gl_renderer.GLUnavailable."""
+        "gl" where no EGL context can be made raises gl_renderer.GLUnavailable. render_process:
+        where gl draws, "loop" (this process) or "own" (a process of its own beside it,
+        world/render_process.py: the same images); tiny draws in this process."""
         if renderer not in self.RENDERERS:
             raise ValueError(f"renderer: expected one of {', '.join(self.RENDERERS)}, got {renderer!r}")
         self.renderer = gl_renderer.resolve(renderer)
@@ -57,7 +60,10 @@ class Scene:
         # made from vertices, by body.
         self.textures: dict[int, Path] = {}
         self.meshes: dict[int, gl_renderer.Geometry] = {}
-        self._gl = gl_renderer.GLRenderer(self.client, self.textures, self.meshes) if self.renderer == "gl" else None
+        self._gl = None
+        if self.renderer == "gl":
+            self._gl = gl_renderer.GLRenderer(self.client, self.textures, self.meshes,
+                                              RenderProcess() if render_process == "own" else None)
         if self._gl is not None:   # moderngl frees nothing itself: a scene dropped unclosed frees its GL objects
             weakref.finalize(self, self._gl.release).atexit = False
 
