@@ -421,20 +421,24 @@ class Krupa(Loop):
         for f, leds_px in zip(frames, self.true_leds_px(frames)):
             truth = f["truth"]
             true_px = {"laser": truth["spots_px"], "led": leds_px}
-            reported = [] if f["detection"].features is None else list(f["detection"].features)
+            reported = np.empty((0, 2)) if f["detection"].features is None else np.reshape(f["detection"].features, (-1, 2))
             lit = [true_px[g] for g in ("laser", "led") if truth[f"{g}_level"] > 0]
-            candidates = [q for px in lit for q in px if not np.isnan(q[0])]
-            for p in reported:
-                hit = any(np.linalg.norm(p - q) < MATCH_PX for q in candidates)
-                tp, fp = tp + hit, fp + (not hit)
+            hits = int(_near(reported, lit).sum())          # a nan (not in view) is near nothing
+            tp, fp = tp + hits, fp + len(reported) - hits
             bright = [true_px[g] for g in ("laser", "led") if truth[f"{g}_level"] >= 0.5]
             whole = [px for px in bright if not np.isnan(px).any()]
             if whole:
                 expected += sum(len(px) for px in whole)
-                found += sum(any(np.linalg.norm(r - q) < MATCH_PX for r in reported) for px in whole for q in px)
-                lost += not reported
+                found += int(_near(np.concatenate(whole), [reported]).sum())
+                lost += not len(reported)
         return {"detection_precision": tp / (tp + fp) if tp + fp else None,
                 "detection_recall": found / expected if expected else None, "features_lost_frames": lost}
+
+
+def _near(points: np.ndarray, groups: list) -> np.ndarray:
+    """For each of points (n, 2; px) whether any point of groups (arrays (m, 2)) lies within MATCH_PX."""
+    others = np.concatenate(groups) if groups else np.empty((0, 2))
+    return (np.linalg.norm(points[:, None] - others[None], axis=-1) < MATCH_PX).any(axis=1)
 
 
 TASK = Task("krupa", {"instrument": Instrument, "camera": FixedCamera, "phantom": Phantom, "lights": Lights,
