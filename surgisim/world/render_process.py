@@ -123,18 +123,18 @@ def serve(fd: int) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     connection = multiprocessing.connection.Connection(fd)
     rasterizer = Rasterizer()
-    while True:
-        try:
+    try:
+        while True:
             command, *args = connection.recv()
-        except EOFError:
-            return
-        if command == "start":
-            connection.send_bytes(rasterizer.start(*args)().reshape(-1))   # flat: Connection counts items
-        elif command == "add_shapes":
-            rasterizer.add_shapes(*args)
-        else:                      # release
-            rasterizer.release()
-            return
+            if command == "start":
+                connection.send_bytes(rasterizer.start(*args)().reshape(-1))   # flat: Connection counts items
+            elif command == "add_shapes":
+                rasterizer.add_shapes(*args)
+            else:                      # release
+                rasterizer.release()
+                return
+    except (EOFError, OSError):    # the loop's end closed (reset, where a frame sent was left unread): its process has gone
+        return
 
 
 if __name__ == "__main__":
