@@ -6,8 +6,9 @@ poses, replayed from the run's history) and nothing else; loop_ms_per_frame is t
 loop (physics, rendering, noise, vision, control) without recording. overhead_ratio = loop /
 render-only: rendering is the floor, the goal is <= 1.25. gl_speedup = tiny's render-only
 time / gl's. gl is left out, with the reason, where this process cannot make an EGL context.
-gl_own_process: the gl loop again with its frames drawn in a render process of their own
-([camera] render_process = "own"), its overhead against gl's render alone (in this process).
+tiny and gl draw in the loop's process ([camera] render_process = "loop", whatever the scenario
+says); gl_own_process is the gl loop again with its frames drawn in a render process of their
+own ("own"), its overhead against gl's render alone (in this process).
 """
 import json
 import os
@@ -34,7 +35,8 @@ def benchmark(name: str, duration: float | None = None, renderers: tuple = ("tin
             except GLUnavailable as exc:
                 row["gl"] = {"skipped": f"no EGL context: {exc}"}
                 continue
-        row[renderer] = _measure(scenario_mod.load(name, (f'camera.renderer="{renderer}"',)), duration)
+        row[renderer] = _measure(scenario_mod.load(name, (f'camera.renderer="{renderer}"', 'camera.render_process="loop"')),
+                                 duration)
     if "render_only_ms_per_frame" in row.get("gl", {}):
         own = _measure(scenario_mod.load(name, ('camera.renderer="gl"', 'camera.render_process="own"')),
                        duration, render_alone=False)

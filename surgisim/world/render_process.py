@@ -48,7 +48,10 @@ class RenderProcess:
         self._in_flight = None
 
     def add_shapes(self, shapes: list) -> None:
-        """Rasterizer.add_shapes, in the render process."""
+        """Rasterizer.add_shapes, in the render process (the frame in flight read first: neither end
+        then sends while the other does)."""
+        if self._in_flight is not None:
+            self._in_flight()
         self.shapes += shapes
         if self.local is None:
             self._sent(("add_shapes", shapes))    # not sent: the fall-back has every shape
@@ -105,7 +108,9 @@ class RenderProcess:
             return False
 
     def _fall_back(self) -> None:
-        """The process has died: say so, and draw in this process from now on."""
+        """The process has died: say so, and draw in this process from now on (once)."""
+        if self.local is not None:
+            return
         self.connection.close()
         try:
             code = self.process.wait(timeout=10.0)

@@ -78,7 +78,8 @@ class Scene:
         self._ray_test_batch = functools.partial(pb.rayTestBatch, physicsClientId=cid)
 
     def close(self) -> None:
-        """Disconnect the world and free its GL objects; a closed scene raises pybullet.error."""
+        """Disconnect the world and free its GL objects (a render process of its own ended); a
+        closed scene raises pybullet.error."""
         if self._gl is not None:
             self._gl.release()
             self._gl = None       # its calls are bound to the closed id too: renders go to the client
@@ -206,8 +207,9 @@ class Scene:
 
     def start_render(self, view: list, projection: list, width: int, height: int,
                      light_direction: np.ndarray, lighting: Lighting):
-        """render's image as a function that returns it: gl has drawn it (gl_renderer.GLRenderer.start)
-        and reads it back at the call; tiny has drawn and read it already."""
+        """render's image as a function that returns it: gl has drawn it, or its render process is
+        drawing it (gl_renderer.GLRenderer.start), and reads it back at the call; tiny has drawn
+        and read it already."""
         if self._gl is not None:
             return self._gl.start(view, projection, width, height, light_direction, lighting)
         img = self.client.getCameraImage(
