@@ -38,12 +38,12 @@ def benchmark(name: str, duration: float | None = None, renderers: tuple = ("tin
         row[renderer] = _measure(scenario_mod.load(name, (f'camera.renderer="{renderer}"', 'camera.render_process="loop"')),
                                  duration)
     if "render_only_ms_per_frame" in row.get("gl", {}):
+        gl_render_ms = row["gl"]["render_only_ms_per_frame"]
         own = _measure(scenario_mod.load(name, ('camera.renderer="gl"', 'camera.render_process="own"')),
                        duration, render_alone=False)
-        row["gl_own_process"] = {**own, "overhead_ratio": round(own["loop_ms_per_frame"]
-                                                                / row["gl"]["render_only_ms_per_frame"], 3)}
-    if "render_only_ms_per_frame" in row.get("gl", {}) and "tiny" in row:
-        row["gl_speedup"] = round(row["tiny"]["render_only_ms_per_frame"] / row["gl"]["render_only_ms_per_frame"], 2)
+        row["gl_own_process"] = {**own, "overhead_ratio": round(own["loop_ms_per_frame"] / gl_render_ms, 3)}
+        if "tiny" in row:
+            row["gl_speedup"] = round(row["tiny"]["render_only_ms_per_frame"] / gl_render_ms, 2)
     return row
 
 

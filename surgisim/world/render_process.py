@@ -22,10 +22,10 @@ import signal
 import socket
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 
+from surgisim import ROOT
 from surgisim.world.rasterizer import Rasterizer
 
 
@@ -36,8 +36,7 @@ class RenderProcess:
     def __init__(self):
         mine, theirs = socket.socketpair()
         # the package importable there as here, wherever it was imported from
-        env = {**os.environ, "PYTHONPATH": os.pathsep.join(
-            [str(Path(__file__).resolve().parents[2]), *filter(None, [os.environ.get("PYTHONPATH")])])}
+        env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), *filter(None, [os.environ.get("PYTHONPATH")])])}
         with theirs:
             self.process = subprocess.Popen(
                 [sys.executable, "-m", "surgisim.world.render_process", str(theirs.fileno())],
@@ -89,13 +88,11 @@ class RenderProcess:
         if self.local is not None:
             self.local.release()
         if not self.connection.closed:
-            self._sent(("release",))
-            self.connection.close()
             try:
-                self.process.wait(timeout=10.0)
-            except subprocess.TimeoutExpired:
-                self.process.kill()
-                self.process.wait()
+                self.connection.send(("release",))
+            except OSError:              # it has died already: nothing to tell it
+                pass
+            self._ended()
 
     def _sent(self, message: tuple) -> bool:
         """Whether message reached the process (False: it has died, and drawing falls back here)."""
@@ -103,20 +100,23 @@ class RenderProcess:
             self.connection.send(message)
             return True
         except OSError:
-            if message[0] != "release":
-                self._fall_back()
+            self._fall_back()
             return False
+
+    def _ended(self) -> int:
+        """Close this end and wait for the process to end (killed if it has not in 10 s): its exit status."""
+        self.connection.close()
+        try:
+            return self.process.wait(timeout=10.0)
+        except subprocess.TimeoutExpired:      # alive, but its socket broken or deaf
+            self.process.kill()
+            return self.process.wait()
 
     def _fall_back(self) -> None:
         """The process has died: say so, and draw in this process from now on (once)."""
         if self.local is not None:
             return
-        self.connection.close()
-        try:
-            code = self.process.wait(timeout=10.0)
-        except subprocess.TimeoutExpired:      # alive, but its socket broken: ended here
-            self.process.kill()
-            code = self.process.wait()
+        code = self._ended()
         print(f"surgisim: the render process (pid {self.process.pid}) ended with exit status {code}: "
               f"the frames are drawn in this process from here on (the same images)", file=sys.stderr)
         self.local = Rasterizer()

@@ -64,7 +64,7 @@ class Scene:
         if self.renderer == "gl":
             self._gl = gl_renderer.GLRenderer(self.client, self.textures, self.meshes,
                                               RenderProcess() if render_process == "own" else None)
-        if self._gl is not None:   # moderngl frees nothing itself: a scene dropped unclosed frees its GL objects
+            # moderngl frees nothing itself: a scene dropped unclosed frees its GL objects
             weakref.finalize(self, self._gl.release).atexit = False
 
     def _bind(self, cid: int) -> None:
